@@ -1,0 +1,9 @@
+"""ThermoTeach core: Qt-free data model, fusion, simulation, estimation, calibration and robot path.
+
+Nothing in this package imports Qt or any GUI toolkit (checked by import-linter and a test).
+"""
+
+from thermoteach_app.core.frames import Frame, FrameTruth, FusedCloud, Label, Rig, StrokeTruth
+from thermoteach_app.core.geometry import CameraModel, Transform
+
+__all__ = ["CameraModel", "Frame", "FrameTruth", "FusedCloud", "Label", "Rig", "StrokeTruth", "Transform"]
