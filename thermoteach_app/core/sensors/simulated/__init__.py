@@ -1,0 +1,1 @@
+"""The simulated teaching cell: scene, heat trace, ray-cast sensors, chessboard views."""
