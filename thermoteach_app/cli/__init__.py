@@ -25,6 +25,7 @@ class CliError(ThermoTeachError):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every registered subcommand."""
     parser = argparse.ArgumentParser(
         prog="thermoteach",
         description="Teach a robot a path from the heat trace of a finger: simulate, record, "
@@ -38,6 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the process exit code (0 ok, 1 checks failed, 2 bad input)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

@@ -129,7 +129,9 @@ class Frame:
         if self.depth_m.ndim != 2:
             raise ValueError(f"frame {self.index}: depth must be (H, W), got {self.depth_m.shape}")
         if self.rgb.ndim != 3 or self.rgb.shape[2] != 3 or self.rgb.dtype != np.uint8:
-            raise ValueError(f"frame {self.index}: rgb must be (H, W, 3) uint8, got {self.rgb.shape} {self.rgb.dtype}")
+            raise ValueError(
+                f"frame {self.index}: rgb must be (H, W, 3) uint8, got {self.rgb.shape} {self.rgb.dtype}"
+            )
         if self.thermal_c.ndim != 2:
             raise ValueError(f"frame {self.index}: thermal must be (H, W), got {self.thermal_c.shape}")
         missing = {"depth", "rgb", "thermal"} - set(self.timestamps)

@@ -125,7 +125,7 @@ def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike, src: str, dst: str
     eye = np.asarray(eye, float)
     z = np.asarray(target, float) - eye
     z /= np.linalg.norm(z)
-    x = np.cross(z, -np.asarray(up, float))
+    x = np.cross(-np.asarray(up, float), z)
     if np.linalg.norm(x) < 1e-9:
         raise ValueError("look_at: up is parallel to the viewing direction")
     x /= np.linalg.norm(x)
@@ -161,7 +161,9 @@ class CameraModel:
     def __post_init__(self) -> None:
         object.__setattr__(self, "dist", tuple(float(d) for d in self.dist))
         if self.width <= 0 or self.height <= 0:
-            raise ValueError(f"camera {self.name}: image size must be positive, got {self.width}x{self.height}")
+            raise ValueError(
+                f"camera {self.name}: image size must be positive, got {self.width}x{self.height}"
+            )
         if not (self.fx > 0 and self.fy > 0):
             raise ValueError(f"camera {self.name}: focal lengths must be positive")
         if len(self.dist) not in (0, 4, 5, 8):
@@ -208,7 +210,9 @@ class CameraModel:
         """
         d = np.asarray(depth_m, dtype=np.float64)
         if d.shape != (self.height, self.width):
-            raise ValueError(f"depth image shape {d.shape} != camera {self.name} size {(self.height, self.width)}")
+            raise ValueError(
+                f"depth image shape {d.shape} != camera {self.name} size {(self.height, self.width)}"
+            )
         d = np.where(d > 0, d, np.nan)
         return self.pixel_rays() * d[..., None]
 

@@ -126,7 +126,9 @@ def default_rig(
     tw, th = models.thermal_size
     depth = CameraModel.from_fov(dw, dh, np.deg2rad(models.depth_hfov_deg), SENSOR, dist=())
     rgb = CameraModel.from_fov(rw, rh, np.deg2rad(models.rgb_hfov_deg), RGB, dist=models.rgb_dist)
-    thermal = CameraModel.from_fov(tw, th, np.deg2rad(models.thermal_hfov_deg), THERMAL, dist=models.thermal_dist)
+    thermal = CameraModel.from_fov(
+        tw, th, np.deg2rad(models.thermal_hfov_deg), THERMAL, dist=models.thermal_dist
+    )
     return Rig(
         depth_camera=depth,
         rgb_camera=rgb,

@@ -1,0 +1,32 @@
+# ThermoTeach: `make run` starts the app on the simulated cell, `make test` runs the tests.
+# Both set everything up first (system packages, .venv, the package in editable mode).
+
+PYTHON ?= python3.11
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: setup run test lint bench clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml packaging/install-system-deps.sh
+	PYTHON=$(PYTHON) bash packaging/install-system-deps.sh
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --upgrade pip
+	$(BIN)/python -m pip install -e ".[dev]"
+	touch $(STAMP)
+
+run: setup
+	$(BIN)/thermoteach-app
+
+test: setup
+	$(BIN)/lint-imports
+	$(BIN)/ruff check thermoteach_app tests bench
+	$(BIN)/python -m pytest
+
+bench: setup
+	for b in bench/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
+
+clean:
+	rm -rf $(VENV) .pytest_cache .ruff_cache *.egg-info
