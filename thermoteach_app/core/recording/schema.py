@@ -1,0 +1,349 @@
+"""Building and validating the recording's JSON: metadata.json, index lines, the stroke truth file.
+
+Every check raises :class:`RecordingError` naming the file and the field (dotted path) at fault.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path, PurePosixPath
+from typing import Any
+
+import numpy as np
+
+from thermoteach_app.core.frames import Label, Rig, StrokeTruth
+from thermoteach_app.core.recording.format import (
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    LABELS,
+    LABELS_ENCODING,
+    STREAMS,
+    STROKE_FILE,
+    UNITS,
+    RecordingError,
+    StreamEncoding,
+)
+
+_NUMBER = (int, float)
+_HEX8 = re.compile(r"^[0-9a-f]{8}$")
+_HEX64 = re.compile(r"^[0-9a-f]{64}$")
+_TYPE_NAMES = {str: "a string", int: "an integer", float: "a number", bool: "true/false", dict: "an object"}
+_TYPE_NAMES[list] = "a list"
+
+
+def _type_name(types: tuple[type, ...]) -> str:
+    if types == _NUMBER:
+        return "a number"
+    return " or ".join(_TYPE_NAMES.get(t, t.__name__) for t in types)
+
+
+def get(
+    d: Any, key: str, types: tuple[type, ...], path: Path, where: str = "", *, nullable: bool = False
+) -> Any:
+    """``d[key]`` checked for presence and type; errors name ``where.key`` in ``path``.
+
+    ``bool`` is never accepted as a number, and an int is accepted where a float is wanted.
+    """
+    full = f"{where}.{key}" if where else key
+    if not isinstance(d, dict):
+        raise RecordingError(
+            path, f"field '{where or '<top level>'}' must be an object, got {type(d).__name__}"
+        )
+    if key not in d:
+        raise RecordingError(path, f"missing field '{full}'")
+    v = d[key]
+    if v is None and nullable:
+        return None
+    ok = isinstance(v, types) and not (isinstance(v, bool) and bool not in types)
+    if float in types and isinstance(v, int) and not isinstance(v, bool):
+        ok = True
+    if not ok:
+        shown = repr(v)
+        shown = shown if len(shown) <= 40 else shown[:37] + "..."
+        raise RecordingError(
+            path, f"field '{full}' must be {_type_name(types)}, got {type(v).__name__} {shown}"
+        )
+    return v
+
+
+# ----------------------------------------------------------------------------------------- metadata
+def build_metadata(
+    rig: Rig,
+    sensor_metadata: dict[str, Any],
+    *,
+    software_version: str,
+    created_utc: str,
+    frame_rate_hz: float | None,
+    has_stroke_truth: bool,
+    encodings: dict[str, StreamEncoding],
+) -> dict[str, Any]:
+    """The metadata.json content at open (``closed`` false, ``frame_count`` null)."""
+    cams = {"depth": rig.depth_camera, "rgb": rig.rgb_camera, "thermal": rig.thermal_camera}
+    streams = {s: encodings[s].to_dict(cams[s].width, cams[s].height) for s in STREAMS}
+    labels = LABELS_ENCODING.to_dict(rig.depth_camera.width, rig.depth_camera.height)
+    labels["values"] = {str(int(v)): v.name for v in Label}
+    return {
+        "format": FORMAT_NAME,
+        "format_version": FORMAT_VERSION,
+        "software": {"name": "thermoteach", "version": software_version},
+        "created_utc": created_utc,
+        "units": dict(UNITS),
+        "frame_rate_hz": frame_rate_hz,
+        "rig": rig.to_dict(),
+        "sensor": dict(sensor_metadata),
+        "streams": streams,
+        "ground_truth": {"stroke_file": STROKE_FILE if has_stroke_truth else None, LABELS: labels},
+        "closed": False,
+        "frame_count": None,
+    }
+
+
+@dataclass(frozen=True)
+class ParsedMetadata:
+    """The validated parts of metadata.json the reader works with."""
+
+    rig: Rig
+    encodings: dict[str, StreamEncoding]
+    shapes: dict[str, tuple[int, int]]
+    frame_rate_hz: float | None
+    stroke_file: str | None
+    closed: bool
+    frame_count: int | None
+
+
+def _parse_encoding(d: Any, path: Path, where: str) -> tuple[StreamEncoding, tuple[int, int]]:
+    fmt = get(d, "file_format", (str,), path, where)
+    if fmt != "png":
+        raise RecordingError(path, f"field '{where}.file_format' must be \"png\", got {fmt!r}")
+    dtype = get(d, "dtype", (str,), path, where)
+    if dtype not in ("uint8", "uint16"):
+        raise RecordingError(path, f'field \'{where}.dtype\' must be "uint8" or "uint16", got {dtype!r}')
+    channels = get(d, "channels", (int,), path, where)
+    if channels not in (1, 3):
+        raise RecordingError(path, f"field '{where}.channels' must be 1 or 3, got {channels}")
+    w, h = (get(d, k, (int,), path, where) for k in ("width", "height"))
+    if w <= 0 or h <= 0:
+        raise RecordingError(path, f"field '{where}' has a non-positive image size {w}x{h}")
+    scale = float(get(d, "scale", _NUMBER, path, where))
+    if not scale > 0:
+        raise RecordingError(path, f"field '{where}.scale' must be positive, got {scale}")
+    enc = StreamEncoding(
+        dtype=dtype,
+        channels=channels,
+        scale=scale,
+        offset=float(get(d, "offset", _NUMBER, path, where)),
+        unit=get(d, "unit", (str,), path, where),
+        invalid=get(d, "invalid", (int,), path, where, nullable=True),
+    )
+    return enc, (h, w)
+
+
+def parse_metadata(d: Any, path: Path) -> ParsedMetadata:
+    """Validate metadata.json content (already JSON-decoded) and return the parts the reader needs."""
+    fmt = get(d, "format", (str,), path)
+    if fmt != FORMAT_NAME:
+        raise RecordingError(path, f"field 'format' must be {FORMAT_NAME!r}, got {fmt!r}")
+    version = get(d, "format_version", (int,), path)
+    if not 1 <= version <= FORMAT_VERSION:
+        raise RecordingError(
+            path, f"field 'format_version' is {version}; this software reads versions 1 to {FORMAT_VERSION}"
+        )
+    get(get(d, "software", (dict,), path), "version", (str,), path, "software")
+    get(d, "created_utc", (str,), path)
+    units = get(d, "units", (dict,), path)
+    for key, unit in UNITS.items():
+        if get(units, key, (str,), path, "units") != unit:
+            raise RecordingError(path, f"field 'units.{key}' must be {unit!r}, got {units[key]!r}")
+    get(d, "sensor", (dict,), path)
+    rate = get(d, "frame_rate_hz", _NUMBER, path, nullable=True)
+    try:
+        rig = Rig.from_dict(get(d, "rig", (dict,), path))
+    except KeyError as exc:
+        raise RecordingError(path, f"missing field 'rig.{exc.args[0]}' (or a field inside it)") from exc
+    except (TypeError, ValueError) as exc:
+        raise RecordingError(path, f"field 'rig' is invalid: {exc}") from exc
+    streams = get(d, "streams", (dict,), path)
+    encodings: dict[str, StreamEncoding] = {}
+    shapes: dict[str, tuple[int, int]] = {}
+    for s in STREAMS:
+        encodings[s], shapes[s] = _parse_encoding(
+            get(streams, s, (dict,), path, "streams"), path, f"streams.{s}"
+        )
+    required = {"depth": (1, None), "rgb": (3, "uint8"), "thermal": (1, None)}
+    for s, (channels, dtype) in required.items():
+        if encodings[s].channels != channels or dtype not in (None, encodings[s].dtype):
+            want = f"{channels}-channel {dtype or 'uint8/uint16'}"
+            raise RecordingError(path, f"field 'streams.{s}' must describe a {want} image")
+    cams = {"depth": rig.depth_camera, "rgb": rig.rgb_camera, "thermal": rig.thermal_camera}
+    for s, cam in cams.items():
+        if shapes[s] != (cam.height, cam.width):
+            raise RecordingError(
+                path,
+                f"field 'streams.{s}' says {shapes[s][1]}x{shapes[s][0]} but the rig's {s} camera is "
+                f"{cam.width}x{cam.height}",
+            )
+    gt = get(d, "ground_truth", (dict,), path)
+    stroke_file = get(gt, "stroke_file", (str,), path, "ground_truth", nullable=True)
+    if stroke_file is not None:
+        check_relative_name(stroke_file, path, "ground_truth.stroke_file")
+    enc, shape = _parse_encoding(get(gt, LABELS, (dict,), path, "ground_truth"), path, "ground_truth.labels")
+    if (enc.channels, enc.dtype) != (1, "uint8") or shape != shapes["depth"]:
+        raise RecordingError(
+            path, "field 'ground_truth.labels' must describe a 1-channel uint8 image of the depth size"
+        )
+    encodings[LABELS], shapes[LABELS] = enc, shape
+    closed = get(d, "closed", (bool,), path)
+    count = get(d, "frame_count", (int,), path, nullable=not closed)
+    return ParsedMetadata(
+        rig, encodings, shapes, None if rate is None else float(rate), stroke_file, closed, count
+    )
+
+
+def check_relative_name(name: str, path: Path, field: str) -> None:
+    """A file name in the recording must be a relative POSIX path that stays inside the folder."""
+    p = PurePosixPath(name)
+    if not name or p.is_absolute() or ".." in p.parts or "\\" in name:
+        raise RecordingError(
+            path, f"field '{field}' must be a relative path inside the recording, got {name!r}"
+        )
+
+
+# ------------------------------------------------------------------------------------------- index
+@dataclass(frozen=True)
+class FileRef:
+    """One indexed file: relative name, size in bytes and checksum(s) (lowercase hex)."""
+
+    name: str
+    size: int
+    crc32: str | None = None
+    sha256: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"name": self.name, "bytes": self.size}
+        if self.crc32 is not None:
+            d["crc32"] = self.crc32
+        if self.sha256 is not None:
+            d["sha256"] = self.sha256
+        return d
+
+
+@dataclass(frozen=True)
+class TruthRef:
+    """Per-frame ground truth as indexed: contact point (sensor frame, m) or None, pressure, labels file."""
+
+    contact_point_sensor: tuple[float, float, float] | None
+    pressure: float
+    labels: FileRef | None
+
+
+@dataclass(frozen=True)
+class IndexEntry:
+    """One parsed line of index.jsonl."""
+
+    index: int
+    timestamps: dict[str, float]
+    files: dict[str, FileRef]
+    truth: TruthRef | None
+
+
+def _parse_fileref(d: Any, path: Path, where: str) -> FileRef:
+    name = get(d, "name", (str,), path, where)
+    check_relative_name(name, path, f"{where}.name")
+    size = get(d, "bytes", (int,), path, where)
+    if size < 0:
+        raise RecordingError(path, f"field '{where}.bytes' must be >= 0, got {size}")
+    crc = d.get("crc32")
+    sha = d.get("sha256")
+    if crc is None and sha is None:
+        raise RecordingError(path, f"missing field '{where}.crc32' (or '{where}.sha256')")
+    if crc is not None and not (isinstance(crc, str) and _HEX8.match(crc)):
+        raise RecordingError(path, f"field '{where}.crc32' must be 8 lowercase hex digits, got {crc!r}")
+    if sha is not None and not (isinstance(sha, str) and _HEX64.match(sha)):
+        raise RecordingError(path, f"field '{where}.sha256' must be 64 lowercase hex digits, got {sha!r}")
+    return FileRef(name, size, crc, sha)
+
+
+def parse_index_line(d: Any, path: Path, lineno: int, expected_index: int) -> IndexEntry:
+    """Validate one decoded index line; errors read ``index.jsonl: line N: ...``."""
+    where = f"line {lineno}"
+
+    def err(problem: str) -> RecordingError:
+        return RecordingError(path, f"{where}: {problem}")
+
+    try:
+        index = get(d, "index", (int,), path)
+        if index != expected_index:
+            raise err(
+                f"frame index {index}, expected {expected_index} (frames must be numbered 0, 1, 2, ...)"
+            )
+        ts_d = get(d, "timestamps", (dict,), path)
+        timestamps = {s: float(get(ts_d, s, _NUMBER, path, "timestamps")) for s in STREAMS}
+        if not all(math.isfinite(t) for t in timestamps.values()):
+            raise err(f"field 'timestamps' must hold finite numbers, got {timestamps}")
+        files_d = get(d, "files", (dict,), path)
+        files = {
+            s: _parse_fileref(get(files_d, s, (dict,), path, "files"), path, f"files.{s}") for s in STREAMS
+        }
+        truth = None
+        t = get(d, "truth", (dict,), path, nullable=True) if "truth" in d else None
+        if t is not None:
+            cp = get(t, "contact_point_sensor", (list,), path, "truth", nullable=True)
+            if cp is not None:
+                if len(cp) != 3 or not all(isinstance(x, _NUMBER) and not isinstance(x, bool) for x in cp):
+                    raise err(f"field 'truth.contact_point_sensor' must be 3 numbers or null, got {cp!r}")
+                cp = (float(cp[0]), float(cp[1]), float(cp[2]))
+                if not all(math.isfinite(x) for x in cp):
+                    raise err(f"field 'truth.contact_point_sensor' must be finite, got {cp}")
+            pressure = float(get(t, "pressure", _NUMBER, path, "truth"))
+            lab = get(t, "labels", (dict,), path, "truth", nullable=True)
+            truth = TruthRef(cp, pressure, None if lab is None else _parse_fileref(lab, path, "truth.labels"))
+    except RecordingError as exc:
+        if exc.problem.startswith(where):
+            raise
+        raise err(exc.problem) from None
+    return IndexEntry(index, timestamps, files, truth)
+
+
+# ------------------------------------------------------------------------------------ stroke truth
+def stroke_to_dict(stroke: StrokeTruth) -> dict[str, Any]:
+    """JSON content of truth/stroke.json."""
+    poly = np.asarray(stroke.polyline_sensor, dtype=np.float64)
+    times = np.asarray(stroke.times_s, dtype=np.float64)
+    if poly.ndim != 2 or poly.shape[1] != 3 or times.shape != (poly.shape[0],):
+        raise ValueError(
+            f"stroke truth must be (M, 3) points and (M,) times, got {poly.shape} and {times.shape}"
+        )
+    return {
+        "frame": "sensor",
+        "units": "m, s",
+        "polyline_sensor": poly.tolist(),
+        "times_s": times.tolist(),
+        "extra": stroke.extra,
+    }
+
+
+def stroke_from_dict(d: Any, path: Path) -> StrokeTruth:
+    """Parse truth/stroke.json content."""
+    poly_l = get(d, "polyline_sensor", (list,), path)
+    times_l = get(d, "times_s", (list,), path)
+    try:
+        poly = np.asarray(poly_l, dtype=np.float64)
+        times = np.asarray(times_l, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise RecordingError(path, f"field 'polyline_sensor' or 'times_s' holds non-numbers: {exc}") from exc
+    if poly.size == 0:
+        poly = poly.reshape(0, 3)
+    if poly.ndim != 2 or poly.shape[1] != 3:
+        raise RecordingError(
+            path, f"field 'polyline_sensor' must be a list of [x, y, z], got shape {poly.shape}"
+        )
+    if times.shape != (poly.shape[0],):
+        raise RecordingError(
+            path, f"field 'times_s' has {times.size} values for {poly.shape[0]} polyline points"
+        )
+    extra = d.get("extra", {})
+    if not isinstance(extra, dict):
+        raise RecordingError(path, f"field 'extra' must be an object, got {type(extra).__name__}")
+    return StrokeTruth(polyline_sensor=poly, times_s=times, extra=extra)
