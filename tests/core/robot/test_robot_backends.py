@@ -1,0 +1,244 @@
+import socket
+import threading
+
+import numpy as np
+import pytest
+
+from thermoteach_app.core.robot.base import Robot
+from thermoteach_app.core.robot.errors import PathCheckError, ProtectiveStopError, RobotConnectionError
+from thermoteach_app.core.robot.script_sender import URScriptSender
+from thermoteach_app.core.robot.simulated import SimulatedUR
+from thermoteach_app.core.robot.timing import RobotLimits
+from thermoteach_app.core.robot.ur_rtde_backend import URRtdeRobot
+from thermoteach_app.core.robot.urscript import move_speeds, urscript_programs
+
+
+class FakeClock:
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        return self.t
+
+    def sleep(self, dt):
+        self.t += dt
+
+
+@pytest.fixture
+def bad_path():
+    from robot_support import T_BASE_SENSOR
+
+    from thermoteach_app.core.robot.planner import plan_robot_path
+
+    inv = T_BASE_SENSOR.inverse()
+    pts = inv.apply(np.array([[0.0, 0.4, 0.05], [1.6, 0.0, 0.05]]))
+    return plan_robot_path(pts, inv.apply_vectors(np.tile([0, 0, 1.0], (2, 1))), T_BASE_SENSOR, "ur5e")
+
+
+def test_simulated_ur_plays_in_real_time_and_caps_the_first_run(good_path):
+    clock = FakeClock()
+    states = []
+    sim = SimulatedUR("ur5e", on_state=states.append, clock=clock, sleep=clock.sleep)
+    assert isinstance(sim, Robot)
+    sim.execute(good_path, speed_scale=1.0)
+    assert sim.last_speed_scale == 0.25  # first run of this path
+    duration = sim.last_trajectory.duration_s
+    assert clock.t == pytest.approx(duration, abs=0.03)  # real time: wall clock = trajectory time
+    assert states[-1].status == "done"
+    np.testing.assert_allclose(states[-1].joints_rad, good_path.joints[-1], atol=1e-12)
+    np.testing.assert_allclose(states[-1].tcp_pose[:3], good_path.positions_m[-1], atol=1e-9)
+    times = [s.time_s for s in states]
+    assert np.all(np.diff(times) > 0)
+    clock.t = 0.0
+    sim.execute(good_path, speed_scale=1.0)  # second run: full speed allowed
+    assert sim.last_speed_scale == 1.0
+    assert sim.last_trajectory.duration_s < duration
+
+
+def test_simulated_ur_faster_time_scale_and_stop(good_path):
+    clock = FakeClock()
+    sim = SimulatedUR("ur5e", time_scale=10.0, clock=clock, sleep=clock.sleep)
+    sim.on_state = lambda s: sim.stop() if s.waypoint >= 5 else None
+    sim.execute(good_path)
+    assert sim.state().status == "stopped"
+    assert 5 <= sim.state().waypoint < len(good_path) - 1
+
+
+def test_simulated_ur_refuses_failing_path(bad_path):
+    states = []
+    sim = SimulatedUR("ur5e", on_state=states.append, time_scale=1e9)
+    with pytest.raises(PathCheckError, match="unreachable"):
+        sim.execute(bad_path)
+    assert states == []
+
+
+def test_script_sender_delivers_the_program_to_a_tcp_listener(good_path):
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(1)
+    received = []
+
+    def serve():
+        conn, _ = server.accept()
+        with conn:
+            chunks = []
+            while data := conn.recv(65536):
+                chunks.append(data)
+            received.append(b"".join(chunks))
+
+    t = threading.Thread(target=serve)
+    t.start()
+    program = urscript_programs(good_path, "sent")[0]
+    URScriptSender("127.0.0.1", server.getsockname()[1], timeout_s=5).send(program)
+    t.join(5)
+    server.close()
+    assert received == [program.encode("ascii")]
+
+
+def test_script_sender_reports_a_refused_connection():
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()  # nothing listens there now
+    with pytest.raises(RobotConnectionError, match=f"127.0.0.1:{port}"):
+        URScriptSender("127.0.0.1", port, timeout_s=2).send("def a():\n  sleep(1)\nend\na()\n")
+
+
+class FakeRtde:
+    """Records the calls at the ur_rtde boundary; scripted failures."""
+
+    def __init__(self, log, protective_after=None, disconnect_after=None, busy_polls=2, on_poll=None):
+        self.log = log
+        self.polls = 0
+        self.protective_after = protective_after
+        self.disconnect_after = disconnect_after
+        self.busy_polls = busy_polls
+        self.on_poll = on_poll
+
+    def control(self, host):
+        self.log.append(("RTDEControlInterface", host))
+        return _Iface(self, "ctl")
+
+    def receive(self, host):
+        self.log.append(("RTDEReceiveInterface", host))
+        return _Iface(self, "rx")
+
+
+class _Iface:
+    def __init__(self, fake, kind):
+        self.f, self.kind = fake, kind
+
+    def __getattr__(self, name):
+        f = self.f
+
+        def call(*args):
+            f.log.append((name, *args))
+            if name == "isConnected":
+                return f.disconnect_after is None or f.polls < f.disconnect_after
+            if name == "isProtectiveStopped":
+                return f.protective_after is not None and f.polls >= f.protective_after
+            if name == "isEmergencyStopped":
+                return False
+            if name == "getAsyncOperationProgress":
+                f.polls += 1
+                if f.on_poll:
+                    f.on_poll(f.polls)
+                return 1 if f.polls % (f.busy_polls + 1) else -1
+            if name in ("moveJ", "moveL", "setTcp"):
+                return True
+            return None
+
+        return call
+
+
+def moves(log):
+    return [c for c in log if c[0] in ("moveJ", "moveL")]
+
+
+def test_rtde_adapter_call_sequence(good_path):
+    log = []
+    fake = FakeRtde(log)
+    robot = URRtdeRobot(
+        "10.0.0.5", control_factory=fake.control, receive_factory=fake.receive, sleep=lambda s: None
+    )
+    robot.connect()
+    robot.execute(good_path, speed_scale=1.0)
+    names = [
+        c[0]
+        for c in log
+        if c[0] in ("RTDEControlInterface", "RTDEReceiveInterface", "setTcp", "moveJ", "moveL")
+    ]
+    assert names == ["RTDEReceiveInterface", "RTDEControlInterface", "setTcp", "moveJ", "moveL"]
+    mj, ml = moves(log)
+    np.testing.assert_allclose(mj[1], good_path.joints[0])
+    assert mj[2] == pytest.approx(0.25) and mj[3] == pytest.approx(2.0 * 0.25**2) and mj[4] is True
+    path_arg = np.array(ml[1])
+    assert path_arg.shape == (len(good_path) - 1, 9)
+    np.testing.assert_allclose(path_arg[:, :6], good_path.pose_vectors[1:], atol=1e-12)
+    # first run: at most 0.25 x 0.25 m/s, and the timing's own speeds at that scale
+    assert path_arg[:, 6].max() <= 0.25 * 0.25 + 1e-12
+    np.testing.assert_allclose(path_arg[:, 6], move_speeds(good_path, RobotLimits().scaled(0.25))[1:])
+    assert path_arg[-1, 8] == 0.0
+    robot.disconnect()
+    assert [c[0] for c in log[-2:]] == ["disconnect", "disconnect"]
+
+
+def test_rtde_failing_path_is_never_sent(bad_path):
+    log = []
+    fake = FakeRtde(log)
+    robot = URRtdeRobot("h", control_factory=fake.control, receive_factory=fake.receive, sleep=lambda s: None)
+    robot.connect()
+    with pytest.raises(PathCheckError):
+        robot.execute(bad_path)
+    assert moves(log) == [] and not any(c[0] == "setTcp" for c in log)
+
+
+def test_rtde_protective_stop_and_disconnect_are_reported(good_path):
+    for kwargs, exc, text in (
+        (dict(protective_after=1), ProtectiveStopError, "protective stop"),
+        (dict(disconnect_after=1), RobotConnectionError, "lost"),
+    ):
+        log = []
+        fake = FakeRtde(log, **kwargs)
+        robot = URRtdeRobot(
+            "h", control_factory=fake.control, receive_factory=fake.receive, sleep=lambda s: None
+        )
+        robot.connect()
+        with pytest.raises(exc, match=text):
+            robot.execute(good_path)
+        assert [c[0] for c in moves(log)] == ["moveJ"]  # no retry, no further move
+
+
+def test_rtde_stop_stops_at_once(good_path):
+    log = []
+    holder = {}
+    fake = FakeRtde(log, busy_polls=1000, on_poll=lambda n: holder["robot"].stop() if n == 3 else None)
+    robot = URRtdeRobot("h", control_factory=fake.control, receive_factory=fake.receive, sleep=lambda s: None)
+    holder["robot"] = robot
+    robot.connect()
+    robot.execute(good_path)
+    assert [c[0] for c in log if c[0] in ("stopL", "stopJ")] == ["stopL", "stopJ"]
+    assert [c[0] for c in moves(log)] == ["moveJ"]
+    assert fake.polls == 3
+
+
+def test_rtde_connection_failure_is_one_clear_error():
+    def refuse(host):
+        raise RuntimeError("One of the RTDE input registers are already in use!")
+
+    robot = URRtdeRobot("192.168.1.9", control_factory=refuse, receive_factory=refuse)
+    with pytest.raises(RobotConnectionError, match="192.168.1.9.*already in use"):
+        robot.connect()
+    assert not robot.is_connected
+
+
+def test_rtde_move_without_progress_report_finishes_after_the_grace_time(good_path):
+    log = []
+    fake = FakeRtde(log, busy_polls=0)  # the controller never reports a running operation
+    robot = URRtdeRobot(
+        "h", control_factory=fake.control, receive_factory=fake.receive, sleep=lambda s: None, poll_s=0.1
+    )
+    robot.connect()
+    robot.execute(good_path)
+    assert robot.state().status == "done"
+    assert fake.polls == 2 * 11  # moveJ and moveL each wait 1 s of 0.1 s polls (11 polls)

@@ -1,0 +1,81 @@
+import numpy as np
+import pytest
+from robot_support import T_BASE_SENSOR, plan, stroke_sensor
+
+from thermoteach_app.core.robot.interpolate import tcp_matrix
+from thermoteach_app.core.robot.kinematics import forward_kinematics
+
+
+def test_contact_points_reach_the_base_frame_and_tool_points_into_the_surface():
+    p, n = stroke_sensor()
+    path = plan(p, n, smoothing_window=0)
+    contact = path.kinds == 1
+    base = T_BASE_SENSOR.apply(p)
+    # end points of the stroke are kept exactly (sensor -> base with the rig's transform)
+    np.testing.assert_allclose(path.positions_m[contact][[0, -1]], base[[0, -1]], atol=1e-12)
+    # every original contact point lies on the resampled polyline within the chord tolerance
+    cp = path.positions_m[contact]
+    seg_a, seg_b = cp[:-1], cp[1:]
+    d = seg_b - seg_a
+    t = np.clip(np.einsum("mij,ij->mi", base[:, None] - seg_a, d) / np.sum(d * d, axis=1), 0, 1)
+    dist = np.linalg.norm(base[:, None] - (seg_a + t[..., None] * d), axis=2).min(axis=1)
+    assert dist.max() <= 0.5e-3 + 1e-9
+    # flat part, normals +z in base: tool z points straight down everywhere
+    np.testing.assert_allclose(path.tool_axes, np.tile([0, 0, -1.0], (len(path), 1)), atol=1e-9)
+    # approach starts 20 mm back along the tool axis
+    np.testing.assert_allclose(path.positions_m[0], base[0] + [0, 0, 0.02], atol=1e-12)
+    np.testing.assert_allclose(path.positions_m[-1], base[-1] + [0, 0, 0.02], atol=1e-12)
+
+
+def test_curved_surface_normals_and_tcp_offset():
+    # contact points over a cylinder of radius 0.1 m around the base x axis line (y=0.45, z=-0.03)
+    ang = np.linspace(-0.6, 0.6, 25)
+    base = np.column_stack(
+        [np.linspace(-0.05, 0.05, 25), 0.45 + 0.1 * np.sin(ang), -0.03 + 0.1 * np.cos(ang)]
+    )
+    normals_base = np.column_stack([np.zeros(25), np.sin(ang), np.cos(ang)])
+    inv = T_BASE_SENSOR.inverse()
+    tcp = (0.0, 0.0, 0.15, 0.0, 0.0, 0.0)
+    path = plan(inv.apply(base), inv.apply_vectors(normals_base), smoothing_window=0, tcp=tcp)
+    assert path.check().ok, path.check().summary()
+    contact = path.kinds == 1
+    # analytic normal of the cylinder at each resampled point
+    rel = path.positions_m[contact] - [0, 0.45, -0.03]
+    rel[:, 0] = 0
+    analytic = rel / np.linalg.norm(rel, axis=1, keepdims=True)
+    cosang = np.einsum("ij,ij->i", -path.tool_axes[contact], analytic)
+    assert np.all(cosang > np.cos(np.radians(1.0)))
+    # the TCP offset: the flange sits 0.15 m back along the tool axis
+    flange = forward_kinematics(path.model, path.joints)
+    tcp_pos = (flange @ tcp_matrix(tcp))[:, :3, 3]
+    np.testing.assert_allclose(tcp_pos, path.positions_m, atol=1e-9)
+    np.testing.assert_allclose(flange[:, :3, 3], path.positions_m - 0.15 * path.tool_axes, atol=1e-9)
+
+
+def test_planning_rejects_bad_input():
+    p, n = stroke_sensor()
+    with pytest.raises(ValueError, match="at least 2"):
+        plan(p[:1], n[:1])
+    bad = p.copy()
+    bad[3, 0] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        plan(bad, n)
+
+
+def test_a_stroke_in_the_simulated_cell_is_reachable_for_every_e_series_arm():
+    from thermoteach_app.core.robot.planner import PlanConfig, plan_robot_path
+    from thermoteach_app.core.sensors.simulated.rig import CellLayout
+
+    layout = CellLayout()
+    T_world_sensor = layout.T_world_sensor  # noqa: N806
+    t = np.linspace(0, 1, 15)
+    world = np.column_stack([-0.075 + 0.15 * t, 0.01 * np.sin(3 * t), np.full(15, 0.02)])
+    pos_sensor = T_world_sensor.inverse().apply(world)
+    nrm_sensor = T_world_sensor.inverse().apply_vectors(np.tile([0, 0, 1.0], (15, 1)))
+    for model in ("ur5e", "ur10e", "ur16e"):
+        path = plan_robot_path(pos_sensor, nrm_sensor, layout.T_base_sensor, model, PlanConfig())
+        assert path.check().ok, f"{model}: {path.check().summary()}"
+        # the table normal in the base frame is +z (base stands on the table): tool points down
+        np.testing.assert_allclose(
+            path.tool_axes[path.kinds == 1], np.tile([0, 0, -1.0], (np.sum(path.kinds == 1), 1)), atol=1e-6
+        )

@@ -1,0 +1,155 @@
+import re
+
+import numpy as np
+import pytest
+from robot_support import T_BASE_SENSOR
+
+from thermoteach_app.core.robot.errors import PathCheckError
+from thermoteach_app.core.robot.interpolate import pose_from_vectors
+from thermoteach_app.core.robot.kinematics import forward_kinematics
+from thermoteach_app.core.robot.planner import PlanConfig, plan_robot_path
+from thermoteach_app.core.robot.urscript import (
+    sanitize_program_name,
+    servoj_programs,
+    urscript_program,
+    urscript_programs,
+)
+
+NUM = r"-?\d+(?:\.\d+)?"
+MOVE = re.compile(rf"^  (movel|movep)\(p\[([^\]]*)\], a=({NUM}), v=({NUM}), r=({NUM})\)$")
+
+
+def parse(script):
+    lines = script.splitlines()
+    m = re.match(r"^def ([A-Za-z][A-Za-z0-9_]*)\(\):$", lines[0])
+    assert m, lines[0]
+    name = m.group(1)
+    assert lines[-2:] == ["end", f"{name}()"]
+    movej = re.match(rf"^  movej\(\[([^\]]*)\], a=({NUM}), v=({NUM}), r=0\)$", lines[3])
+    assert movej and lines[2].startswith("  set_tcp(p[")
+    q0 = np.array([float(x) for x in movej.group(1).split(",")])
+    poses, radii = [], []
+    for line in lines[4:-2]:
+        mm = MOVE.match(line)
+        assert mm, line
+        poses.append([float(x) for x in mm.group(2).split(",")])
+        radii.append(float(mm.group(5)))
+    return name, q0, np.array(poses), np.array(radii)
+
+
+def zigzag_path():
+    """A path with 90 and 150 degree corners and short and long segments."""
+    base = np.array([[-0.1, 0.40, 0.05], [0.0, 0.40, 0.05], [0.0, 0.43, 0.05], [0.02, 0.38, 0.05],
+                     [0.021, 0.42, 0.05], [0.1, 0.42, 0.05]])  # fmt: skip
+    # densify the polyline lightly so there are many segment lengths
+    pts = [base[0]]
+    for a, b in zip(base[:-1], base[1:], strict=True):
+        k = int(np.ceil(np.linalg.norm(b - a) / 0.015))
+        pts += [a + (b - a) * s for s in np.linspace(0, 1, k + 1)[1:]]
+    pts = np.array(pts)
+    inv = T_BASE_SENSOR.inverse()
+    normals = inv.apply_vectors(np.tile([0, 0, 1.0], (len(pts), 1)))
+    cfg = PlanConfig(smoothing_window=0, curve="linear", roll_mode="fixed")
+    return plan_robot_path(inv.apply(pts), normals, T_BASE_SENSOR, "ur5e", cfg)
+
+
+def test_sharp_corners_never_have_overlapping_blends():
+    path = zigzag_path()
+    assert path.check().ok
+    name, q0, poses, radii = parse(urscript_program(path, "zig zag", blend_max_m=0.01))
+    assert name == "zig_zag"
+    pts = np.vstack([path.positions_m[:1], poses[:, :3]])
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)  # seg[k] ends at move k
+    assert radii[-1] == 0.0
+    assert len(radii) == len(path) - 1
+    # the move into waypoint k blends around waypoint k: between segments seg[k] and seg[k+1]
+    shorter = np.minimum(seg[:-1], seg[1:])
+    assert np.all(radii[:-1] <= 0.4 * shorter + 1e-5)
+    # neighbouring blends never overlap on the segment between them
+    assert np.all(radii[:-1] + radii[1:] <= seg[1:] + 1e-9)
+    assert radii.max() > 0.001  # blends are really used
+
+
+def test_exported_joints_and_poses_reproduce_the_path(good_path):
+    _, q0, poses, _ = parse(urscript_program(good_path))
+    T0 = forward_kinematics(good_path.model, q0)
+    np.testing.assert_allclose(T0[:3, 3], good_path.positions_m[0], atol=1e-5)  # 0.01 mm
+    np.testing.assert_allclose(T0[:3, :3], good_path.rotations[0], atol=1e-3)
+    T = pose_from_vectors(poses)
+    np.testing.assert_allclose(T[:, :3, 3], good_path.positions_m[1:], atol=1e-6)
+    np.testing.assert_allclose(T[:, :3, :3], good_path.rotations[1:], atol=1e-5)
+
+
+@pytest.mark.parametrize(
+    "text",
+    ['x():\n  popup("pwned")\nend\nx()\ndef y', "a; halt", "end", "", "1st", "über path", "a" * 500, None],
+)
+def test_program_names_cannot_inject(text):
+    name = sanitize_program_name(text)
+    assert re.fullmatch(r"[A-Za-z][A-Za-z0-9_]{0,43}", name)
+    assert name not in {"end", "def", "halt"}
+
+
+def test_injection_attempt_stays_inside_the_def_line(good_path):
+    script = urscript_program(good_path, 'p():\n  popup("x")\nend\np()\ndef q')
+    lines = script.splitlines()
+    name = parse(script)[0]
+    # the text survives only inside the mangled identifier: the def line and the call
+    assert [i for i, ln in enumerate(lines) if "popup" in ln] == [0, len(lines) - 1]
+    assert lines[-1] == f"{name}()" and "(" not in name and "\n" not in name
+    assert lines.count("end") == 1
+
+
+def test_failing_path_is_not_exported():
+    inv = T_BASE_SENSOR.inverse()
+    far = inv.apply(np.array([[1.5, 0.0, 0.05], [1.6, 0.0, 0.05]]))
+    path = plan_robot_path(far, inv.apply_vectors(np.tile([0, 0, 1.0], (2, 1))), T_BASE_SENSOR, "ur5e")
+    with pytest.raises(PathCheckError, match="unreachable"):
+        urscript_programs(path)
+
+
+def test_long_paths_are_split_and_parts_chain(good_path):
+    parts = urscript_programs(good_path, "long", max_moves=5)
+    assert len(parts) == int(np.ceil((len(good_path) - 1) / 5))
+    names = [parse(p)[0] for p in parts]
+    assert names[0] == "long" and names[1] == "long_2"
+    # each part starts (movej) at the waypoint the previous part ended on
+    for prev, nxt in zip(parts[:-1], parts[1:], strict=True):
+        _, _, prev_poses, prev_r = parse(prev)
+        _, q0, _, _ = parse(nxt)
+        T = forward_kinematics(good_path.model, q0)
+        np.testing.assert_allclose(T[:3, 3], prev_poses[-1, :3], atol=1e-5)
+        assert prev_r[-1] == 0.0
+
+
+def test_servoj_streaming_follows_the_trajectory(good_path):
+    traj = good_path.trajectory()
+    parts = servoj_programs(good_path, traj, max_lines=200)
+    lines = [ln for p in parts for ln in p.splitlines() if ln.startswith("  servoj(")]
+    period = good_path.model.servo_period_s
+    assert abs(len(lines) + len(parts) - (traj.duration_s / period + 1)) <= 2
+    last = np.array([float(x) for x in lines[-1].split("[")[1].split("]")[0].split(",")])
+    np.testing.assert_allclose(last, good_path.joints[-1], atol=1e-6)
+
+
+def test_move_speeds_respect_the_joint_timing(good_path):
+    from thermoteach_app.core.robot.timing import RobotLimits
+    from thermoteach_app.core.robot.urscript import move_speeds
+
+    slow_joints = RobotLimits(joint_speed_rad_s=0.05)
+    v = move_speeds(good_path, slow_joints)
+    traj = good_path.trajectory(slow_joints)
+    # the TCP speed of each move times its joint-space ratio never exceeds the joint limit
+    dq = np.abs(np.diff(good_path.joints, axis=0)).max(axis=1)
+    dp = np.linalg.norm(np.diff(good_path.positions_m, axis=0), axis=1)
+    assert np.all(v[1:] * dq / dp <= 0.05 * 1.0001 + 1e-9)
+    assert v[1:].max() < 0.25 and traj.duration_s > good_path.trajectory().duration_s
+
+
+def test_touch_down_and_lift_off_are_not_blended(good_path):
+    _, _, _, radii = parse(urscript_program(good_path))
+    kinds = good_path.kinds
+    first, last = np.flatnonzero(kinds == 1)[[0, -1]]
+    # radii[k - 1] is the move into waypoint k
+    assert radii[first - 1] == 0.0 and radii[last - 1] == 0.0
+    assert radii[first] > 0.0 and radii[first - 2] > 0.0  # inside the approach and contact: blended

@@ -1,0 +1,218 @@
+"""URScript export: a ``def NAME(): ... end`` program with movel/movep, or servoj streaming.
+
+Units at this edge are the controller's: metres, axis-angle radians, m/s, m/s^2. Poses are TCP
+poses in the base frame after ``set_tcp``. The first move is a ``movej`` to the first
+waypoint's checked joint solution (so the robot starts on the checked IK branch), with blend 0;
+the last move has blend 0; each blend radius in between is at most ``blend_fraction`` (40 %)
+of the shorter neighbouring segment, so two neighbouring blends never overlap (their sum is at
+most 80 % of the segment between them), also on sharp corners.
+
+Only a path that passed its checks is exported (:class:`PathCheckError` otherwise).
+"""
+
+from __future__ import annotations
+
+import keyword
+import re
+
+import numpy as np
+from numpy.typing import NDArray
+
+from thermoteach_app.core.robot.checks import DEFAULT_CHECKS, CheckConfig
+from thermoteach_app.core.robot.errors import PathCheckError
+from thermoteach_app.core.robot.path import CONTACT, RobotPath
+from thermoteach_app.core.robot.timing import DEFAULT_LIMITS, JointTrajectory, RobotLimits
+
+F64 = NDArray[np.float64]
+
+DEFAULT_NAME = "thermoteach_path"
+#: URScript words a program name must not be.
+_RESERVED = {
+    "def", "end", "if", "elif", "else", "while", "for", "return", "thread", "run", "kill", "join",
+    "global", "local", "sec", "halt", "break", "continue", "and", "or", "not", "xor", "True",
+    "False", "textmsg", "popup", "movej", "movel", "movep", "servoj", "sleep", "sync", "set_tcp",
+}  # fmt: skip
+#: A controller compiles a script before it runs it; programs much longer than a few thousand
+#: lines take seconds to compile or are refused, so long paths are split at this many moves.
+MAX_MOVES_PER_PROGRAM = 1000
+
+
+def sanitize_program_name(name: str | None) -> str:
+    r"""A safe URScript identifier from user text.
+
+    Everything but ASCII letters, digits and ``_`` becomes ``_``; a leading digit or
+    underscore gets a ``p_`` prefix; reserved words get a ``_prog`` suffix; at most 40
+    characters. Nothing the user types can therefore close the ``def`` line or add a statement.
+
+    >>> sanitize_program_name('x():\n  popup("hi")')
+    'x______popup__hi__'
+    """
+    text = "" if name is None else str(name)
+    ident = re.sub(r"[^A-Za-z0-9_]", "_", text)[:40]
+    if not ident.strip("_"):
+        return DEFAULT_NAME
+    if not ident[0].isalpha():
+        ident = "p_" + ident
+    if ident in _RESERVED or keyword.iskeyword(ident):
+        ident += "_prog"
+    return ident[:44]
+
+
+def _fmt(v: F64, digits: int) -> str:
+    return ", ".join(f"{float(x):.{digits}f}" for x in v)
+
+
+def blend_radii(
+    positions_m: F64,
+    blend_max_m: float = 0.002,
+    blend_fraction: float = 0.4,
+    kinds: NDArray[np.int8] | None = None,
+) -> F64:
+    """Blend radius (m) of each move: 0 at both ends, else min(max, fraction x shorter segment).
+
+    With ``kinds`` (N,), the first and last contact waypoints get 0 too, so that the tool
+    really touches down at the first contact point and lifts off at the last one.
+    """
+    p = np.asarray(positions_m, dtype=np.float64)
+    n = p.shape[0]
+    r = np.zeros(n)
+    if n > 2:
+        seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        r[1:-1] = np.minimum(blend_max_m, blend_fraction * np.minimum(seg[:-1], seg[1:]))
+    if kinds is not None and n > 1:
+        k = np.asarray(kinds).reshape(n)
+        change = np.zeros(n, dtype=bool)
+        change[:-1] |= k[:-1] != k[1:]
+        change[1:] |= k[1:] != k[:-1]
+        r[change & (k == CONTACT)] = 0.0
+    return r
+
+
+def move_speeds(path: RobotPath, limits: RobotLimits = DEFAULT_LIMITS) -> F64:
+    """TCP speed ``v`` (m/s) of the move into each waypoint, from the joint-space timing.
+
+    A Cartesian move only limits the TCP speed; near a singularity that can still turn a joint
+    fast. The speed of each move is therefore the highest TCP speed the time parameterization
+    (joint speed/acceleration and TCP limits) allows on that segment, never above
+    ``limits.tcp_speed_m_s`` and at least 1 mm/s. Entry 0 (the start) is 0.
+    """
+    traj = path.trajectory(limits)
+    dq = np.linalg.norm(np.diff(path.joints, axis=0), axis=1)
+    dp = np.linalg.norm(np.diff(path.positions_m, axis=0), axis=1)
+    sdot = np.maximum(traj.path_speed[:-1], traj.path_speed[1:])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v = np.where(dq > 1e-12, dp / dq * sdot, limits.tcp_speed_m_s)
+    return np.concatenate([[0.0], np.clip(v, 1e-3, limits.tcp_speed_m_s)])
+
+
+def _require_ok(path: RobotPath, check_config: CheckConfig) -> None:
+    report = path.check(check_config)
+    if not report.ok:
+        raise PathCheckError(report)
+
+
+def urscript_programs(
+    path: RobotPath,
+    name: str | None = DEFAULT_NAME,
+    limits: RobotLimits = DEFAULT_LIMITS,
+    move: str = "movel",
+    blend_max_m: float = 0.002,
+    max_moves: int = MAX_MOVES_PER_PROGRAM,
+    check_config: CheckConfig = DEFAULT_CHECKS,
+) -> list[str]:
+    """URScript programs for a checked path, split into parts of at most ``max_moves`` moves.
+
+    Parameters
+    ----------
+    path:
+        The path (checked here; a failing path raises :class:`PathCheckError`).
+    name:
+        Program name from the user (sanitized); parts after the first get ``_2``, ``_3``...
+    limits:
+        ``a`` of the moves and the limits of :func:`move_speeds` (their ``v``); joint limits
+        for the first movej.
+    move:
+        ``"movel"`` (straight segments, constant-speed blends) or ``"movep"`` (process move:
+        constant tool speed through blends, the usual choice for dispensing and gluing).
+    blend_max_m:
+        Largest blend radius: 2 mm, under the paper's 2 to 3 mm contact accuracy.
+    max_moves:
+        Moves per program; each part starts where the previous one ended (blend 0 there).
+    check_config:
+        Thresholds of the checks.
+    """
+    if move not in ("movel", "movep"):
+        raise ValueError(f"move must be 'movel' or 'movep', got {move!r}")
+    _require_ok(path, check_config)
+    base = sanitize_program_name(name)
+    poses = path.pose_vectors
+    joints = path.joints
+    speeds = move_speeds(path, limits)
+    n = len(path)
+    bounds = list(range(0, n - 1, max(int(max_moves), 1))) + [n - 1]
+    programs = []
+    for part, (a, b) in enumerate(zip(bounds[:-1], bounds[1:], strict=True)):
+        pname = base if part == 0 else f"{base}_{part + 1}"
+        radii = blend_radii(path.positions_m[a : b + 1], blend_max_m, kinds=path.kinds[a : b + 1])
+        lines = [
+            f"def {pname}():",
+            f"  # thermoteach robot path, {path.model.name}, waypoints {a}..{b} of {n - 1}",
+            f"  set_tcp(p[{_fmt(path.tcp, 6)}])",
+            f"  movej([{_fmt(joints[a], 6)}], a={limits.joint_accel_rad_s2:.4f}, "
+            f"v={limits.joint_speed_rad_s:.4f}, r=0)",
+        ]
+        for k in range(a + 1, b + 1):
+            lines.append(
+                f"  {move}(p[{_fmt(poses[k], 6)}], a={limits.tcp_accel_m_s2:.4f}, "
+                f"v={speeds[k]:.4f}, r={radii[k - a]:.5f})"
+            )
+        lines += ["end", f"{pname}()", ""]
+        programs.append("\n".join(lines))
+    return programs
+
+
+def urscript_program(path: RobotPath, name: str | None = DEFAULT_NAME, **kwargs) -> str:
+    """One URScript program for the whole path (see :func:`urscript_programs`)."""
+    return urscript_programs(path, name, max_moves=max(len(path), 1), **kwargs)[0]
+
+
+def servoj_programs(
+    path: RobotPath,
+    trajectory: JointTrajectory,
+    name: str | None = DEFAULT_NAME,
+    lookahead_time_s: float = 0.1,
+    gain: int = 300,
+    max_lines: int = 5000,
+    limits: RobotLimits = DEFAULT_LIMITS,
+    check_config: CheckConfig = DEFAULT_CHECKS,
+) -> list[str]:
+    """Streaming variant for dense paths: the timed joint trajectory as ``servoj`` commands.
+
+    The trajectory is sampled at the controller's period (2 ms e-Series, 8 ms CB3); each
+    ``servoj(q, t=period, lookahead_time, gain)`` blocks for one period, so the robot follows the
+    time parameterization exactly. Programs are split at ``max_lines`` samples and sent one after
+    another (each starts with a ``movej`` to its first sample). ``lookahead_time`` 0.1 s and
+    ``gain`` 300 are UR's defaults (smooth tracking).
+    """
+    _require_ok(path, check_config)
+    base = sanitize_program_name(name)
+    dt = path.model.servo_period_s
+    t = np.arange(0.0, trajectory.duration_s + dt, dt)
+    q = trajectory.sample(np.minimum(t, trajectory.duration_s))
+    programs = []
+    for part, a in enumerate(range(0, len(q), max_lines)):
+        chunk = q[a : a + max_lines]
+        pname = base if part == 0 else f"{base}_{part + 1}"
+        lines = [
+            f"def {pname}():",
+            f"  set_tcp(p[{_fmt(path.tcp, 6)}])",
+            f"  movej([{_fmt(chunk[0], 6)}], a={limits.joint_accel_rad_s2:.4f}, "
+            f"v={limits.joint_speed_rad_s:.4f}, r=0)",
+        ]
+        lines += [
+            f"  servoj([{_fmt(qk, 6)}], t={dt:.4f}, lookahead_time={lookahead_time_s:.3f}, gain={int(gain)})"
+            for qk in chunk[1:]
+        ]
+        lines += ["  stopj(2.0)", "end", f"{pname}()", ""]
+        programs.append("\n".join(lines))
+    return programs
