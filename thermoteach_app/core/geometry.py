@@ -103,11 +103,12 @@ class Transform:
     def apply(self, points_src: ArrayLike) -> F64:
         """Map (N, 3) points from ``src`` into ``dst`` (metres)."""
         p = _as_points(points_src)
-        return p @ self.rotation.T + self.translation
+        # einsum is several times faster than ``p @ R.T`` on millions of points with this BLAS.
+        return np.einsum("ij,kj->ki", self.rotation, p) + self.translation
 
     def apply_vectors(self, vectors_src: ArrayLike) -> F64:
         """Rotate (N, 3) direction vectors from ``src`` into ``dst``."""
-        return _as_points(vectors_src, "vectors") @ self.rotation.T
+        return np.einsum("ij,kj->ki", self.rotation, _as_points(vectors_src, "vectors"))
 
     def to_dict(self) -> dict[str, Any]:
         return {"src": self.src, "dst": self.dst, "matrix": self.matrix.tolist()}

@@ -1,0 +1,227 @@
+"""The simulated teaching cell: the default :class:`~thermoteach_app.core.sensors.base.Sensor`.
+
+A finger strokes a path over a work object about 1 m in front of the sensor head; the cell
+renders what the 3D sensor, the RGB camera and the thermal camera see, frame by frame, and
+keeps the ground truth (contact point, labels, pressure, the true stroke).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from thermoteach_app.core.frames import Frame, FrameTruth, Rig, StrokeTruth
+from thermoteach_app.core.sensors.simulated.config import SimulationConfig
+from thermoteach_app.core.sensors.simulated.hand import HandShape, hand_pose, make_hand
+from thermoteach_app.core.sensors.simulated.heat import DepthResponse, HeatTrace
+from thermoteach_app.core.sensors.simulated.materials import (
+    SKIN_EFFUSIVITY,
+    contact_temperature_c,
+    get_material,
+)
+from thermoteach_app.core.sensors.simulated.render import CameraView
+from thermoteach_app.core.sensors.simulated.rig import WORLD, CellLayout, SensorModels, default_rig
+from thermoteach_app.core.sensors.simulated.scene import build_scene, make_object, make_robot_base, make_table
+from thermoteach_app.core.sensors.simulated.streams import DepthStream, HandState, RgbStream, ThermalStream
+from thermoteach_app.core.sensors.simulated.stroke import plan_stroke
+
+STREAMS = ("depth", "rgb", "thermal")
+
+
+class SimulatedCell:
+    """A finite (or looping) simulated RGB-D-T recording of one stroke.
+
+    Parameters
+    ----------
+    config:
+        The simulation; validated on its creation.
+    looping:
+        If True, ``read()`` never ends: after the last frame the stroke starts again on a cool
+        object (timestamps keep increasing). For the app's live view.
+    layout, models:
+        Cell layout and sensor models (defaults: the paper's cell).
+    """
+
+    def __init__(
+        self,
+        config: SimulationConfig | None = None,
+        *,
+        looping: bool = False,
+        layout: CellLayout | None = None,
+        models: SensorModels | None = None,
+    ) -> None:
+        cfg = config or SimulationConfig()
+        self.config = cfg
+        self.looping = looping
+        self.layout = layout or CellLayout()
+        self._rig = default_rig(self.layout, models, depth_scale=cfg.depth_scale, rgb_scale=cfg.rgb_scale)
+        self.material = get_material(cfg.material)
+        rng = np.random.default_rng([cfg.seed, 0])
+        obj = make_object(cfg.object, cfg.mesh_scale)
+        obj.rgb = cfg.object_rgb or self.material.rgb
+        self.meshes = [obj, make_table(), make_robot_base(self.layout.T_world_base)]
+        self.plan = plan_stroke(cfg, obj, rng)
+        self.contact_c = contact_temperature_c(cfg.skin_c, cfg.object_c, self.material.effusivity)
+        self.response = DepthResponse(self.material, cfg.wall_thickness_m, cfg.surface_loss_w_m2k)
+        samples = self.plan.contact_samples(
+            self.contact_c - cfg.object_c, cfg.trace_sigma0_m, cfg.contact_radius_m
+        )
+        self.trace = HeatTrace(samples, self.response)
+
+        self.hand_mesh = make_hand(HandShape(finger_radius_m=cfg.finger_width_m / 2), cfg.skin_rgb)
+        self._hand_scene, _ = build_scene([self.hand_mesh])
+        static_scene, lut = build_scene(self.meshes)
+        T_world_sensor = self.layout.T_world_sensor  # noqa: N806
+        self.T_world_sensor = T_world_sensor
+        self.T_sensor_world = T_world_sensor.inverse()
+        rig = self._rig
+        views = {
+            "depth": CameraView(rig.depth_camera, T_world_sensor, static_scene, lut, self.meshes),
+            "rgb": CameraView(
+                rig.rgb_camera, T_world_sensor @ rig.T_sensor_rgb, static_scene, lut, self.meshes
+            ),
+            "thermal": CameraView(
+                rig.thermal_camera, T_world_sensor @ rig.T_sensor_thermal, static_scene, lut, self.meshes
+            ),
+        }
+        second = T_world_sensor.apply(np.array([[cfg.stereo_baseline_m, 0.0, 0.0]]))[0]
+        self.depth_stream = DepthStream(views["depth"], cfg, second, static_scene)
+        self.rgb_stream = RgbStream(views["rgb"], cfg, self.meshes)
+        self.thermal_stream = ThermalStream(views["thermal"], cfg, self.meshes, self.material, self.trace)
+        self.n_frames = int(np.floor(self.plan.duration_s * cfg.frame_rate_hz + 1e-9)) + 1
+        self._next = 0
+        self._truth: FrameTruth | None = None
+        self._closed = False
+
+    # -- Sensor protocol -------------------------------------------------------------------
+    @property
+    def rig(self) -> Rig:
+        """The true rig the frames were rendered with."""
+        return self._rig
+
+    @property
+    def frame_rate_hz(self) -> float:
+        """Frames per second."""
+        return float(self.config.frame_rate_hz)
+
+    def read(self) -> Frame | None:
+        """The next frame, or None after the last one (never None when looping)."""
+        if self._closed:
+            raise RuntimeError("SimulatedCell.read: the cell is closed")
+        if not self.looping and self._next >= self.n_frames:
+            return None
+        frame, truth = self.render_with_truth(self._next)
+        self._next += 1
+        self._truth = truth
+        return frame
+
+    def truth(self) -> FrameTruth | None:
+        """Ground truth of the frame last read (None before the first read)."""
+        return self._truth
+
+    def metadata(self) -> dict[str, Any]:
+        """JSON-serializable description of the simulation for a recording's metadata."""
+        from thermoteach_app import __version__
+
+        p = self.plan
+        return {
+            "source": "simulated",
+            "software_version": __version__,
+            "config": self.config.to_dict(),
+            "material": self.material.to_dict(),
+            "skin_effusivity": SKIN_EFFUSIVITY,
+            "contact_temperature_c": self.contact_c,
+            "n_frames": self.n_frames,
+            "duration_s": p.duration_s,
+            "frame_rate_hz": self.frame_rate_hz,
+            "looping": self.looping,
+            "t_touch_s": p.t_touch_s,
+            "t_lift_s": p.t_lift_s,
+            "stroke_length_m": float(p.arclength_m[-1]),
+            "rig": self._rig.to_dict(),
+            "sensors": {
+                "depth": "simulated active stereo 3D sensor (GOBO class)",
+                "rgb": "simulated colour camera (Genie Nano C1280 class)",
+                "thermal": "simulated FLIR A35 (320 x 256, 14-bit, 0.04 K/count)",
+            },
+        }
+
+    def close(self) -> None:
+        """Release the cell; later reads raise."""
+        self._closed = True
+
+    # -- Simulation extras ------------------------------------------------------------------
+    def reset(self) -> None:
+        """Start again at frame 0."""
+        self._next = 0
+        self._truth = None
+        self._closed = False
+
+    def stroke_truth(self) -> StrokeTruth:
+        """The dense true stroke in the sensor frame with its times, normals, pressure and contact radius."""
+        p = self.plan
+        return StrokeTruth(
+            polyline_sensor=self.T_sensor_world.apply(p.points),
+            times_s=p.times_s.copy(),
+            extra={
+                "normals_sensor": self.T_sensor_world.apply_vectors(p.normals),
+                "pressure": p.pressure.copy(),
+                "contact_radius_m": p.contact_radius_m.copy(),
+                "t_touch_s": p.t_touch_s,
+                "t_lift_s": p.t_lift_s,
+                "contact_temperature_c": self.contact_c,
+            },
+        )
+
+    def frame_time_s(self, index: int) -> float:
+        """Frame clock of frame ``index`` (s); a looping cell's time keeps increasing."""
+        return index / self.frame_rate_hz
+
+    def _local_time(self, index: int, offset: float) -> float:
+        local = index % self.n_frames if self.looping else index
+        return local / self.frame_rate_hz + offset
+
+    def hand_state(self, time_s: float) -> HandState:
+        """The hand's pose at stroke time ``time_s`` (s)."""
+        _, normal, tip, _ = self.plan.state(time_s)
+        cfg = self.config
+        pose = hand_pose(tip, normal, np.deg2rad(cfg.hand_azimuth_deg), np.deg2rad(cfg.finger_pitch_deg))
+        assert pose.dst == WORLD
+        return HandState(pose, self.hand_mesh.vertices, self._hand_scene)
+
+    def render_with_truth(self, index: int) -> tuple[Frame, FrameTruth]:
+        """Render frame ``index`` (any order; deterministic for the seed) and its ground truth."""
+        if index < 0 or (not self.looping and index >= self.n_frames):
+            raise IndexError(f"frame index {index} outside 0..{self.n_frames - 1}")
+        cfg = self.config
+        off = dict(zip(STREAMS, cfg.stream_offsets_s, strict=True))
+        times = {k: self._local_time(index, off[k]) for k in STREAMS}
+
+        def rng(k: int) -> np.random.Generator:
+            return np.random.default_rng([cfg.seed, 1, index, k])
+
+        depth, labels = self.depth_stream.render(self.hand_state(times["depth"]), rng(0))
+        rgb = self.rgb_stream.render(self.hand_state(times["rgb"]), rng(1))
+        t_th = times["thermal"]
+        thermal = self.thermal_stream.render(self.hand_state(t_th), t_th, rng(2))
+        stamps = {k: self.frame_time_s(index) + off[k] for k in STREAMS}
+        frame = Frame(index=index, depth_m=depth, rgb=rgb, thermal_c=thermal, timestamps=stamps)
+        foot, _, _, pressure = self.plan.state(t_th)
+        contact = self.T_sensor_world.apply(foot[None])[0] if self.plan.in_contact(t_th) else None
+        return frame, FrameTruth(contact_point_sensor=contact, labels=labels, pressure=pressure)
+
+    def render(self, index: int) -> Frame:
+        """Render frame ``index`` without touching the read position."""
+        return self.render_with_truth(index)[0]
+
+    def surface_excess_k(self, points_sensor: np.ndarray, time_s: float) -> np.ndarray:
+        """True heat-trace excess (N,) K over the object temperature at object surface points (N, 3) m, sensor frame."""
+        return self.trace.evaluate(self.T_world_sensor.apply(points_sensor), time_s)
+
+    def __repr__(self) -> str:
+        c = self.config
+        return f"SimulatedCell(object={c.object!r}, stroke={c.stroke!r}, material={c.material!r}, frames={self.n_frames})"
+
+
+__all__ = ["SimulatedCell"]

@@ -1,0 +1,275 @@
+"""Configuration of the simulated teaching cell: one frozen object, validated on creation."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+from thermoteach_app.core.sensors.simulated.materials import MATERIALS
+
+OBJECTS = ("plate", "cylinder", "freeform")
+STROKES = ("line", "arc", "zigzag", "spiral", "polyline")
+MESH_SUFFIXES = (".stl", ".ply", ".obj", ".off")
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """Everything that defines one simulated stroke and how the cell's sensors record it.
+
+    Attributes
+    ----------
+    object:
+        ``"plate"`` (0.3 x 0.2 x 0.01 m flat plate), ``"cylinder"`` (a 0.3 m long segment of a
+        0.15 m radius cylinder, crown 48 mm high), ``"freeform"`` (smooth bumps and a dip) or the
+        path of an STL/PLY/OBJ/OFF mesh in metres (see ``mesh_scale``).
+    mesh_scale:
+        Factor applied to a loaded mesh's coordinates (0.001 for a mesh in millimetres).
+    stroke:
+        Path shape in the object's xy plane: ``"line"`` (along x), ``"arc"`` (120 degrees),
+        ``"zigzag"`` (four legs), ``"spiral"`` (outward, 20 mm pitch: 1.25 turns for 0.15 m) or
+        ``"polyline"``.
+    polyline_object_m:
+        For ``stroke="polyline"``: at least two (x, y) points in metres in the object frame
+        (table frame, origin under the object's centre); the path length is the polyline's.
+    length_m:
+        Path length of the generated shapes; 0.15 m is the paper's straight stroke.
+    speed_m_s:
+        Fingertip speed along the surface; 30 mm/s is a calm teaching stroke (notes: 20 to 50).
+    material:
+        ``"abs"``, ``"pla"``, ``"wood"`` or ``"aluminium"`` (numbers in materials.py).
+    ambient_c, object_c, skin_c:
+        Room (and reflected) temperature, initial object temperature and finger skin
+        temperature in degrees Celsius. 22 / 22 / 33 C give the notes' 29.5 C contact on ABS.
+    seconds:
+        Duration of the recording; None = hover, approach, stroke, lift-off and ``tail_s``.
+    frame_rate_hz:
+        Frames per second of the synchronized streams (the FLIR A35 allows up to 60).
+    seed:
+        Seed of every random choice (pressure profile, noise); equal seeds give equal frames.
+    finger_width_m:
+        Diameter of the index finger (16 mm is an adult's).
+    skin_rgb:
+        Skin tone (0..1 per channel) of the RGB rendering.
+    object_rgb:
+        Colour of the object; None takes the material's.
+    pressure_variation:
+        Relative amplitude (0..1) of the non-uniform finger pressure along the stroke; 0.3 gives
+        the paper's case of spots hotter than newer ones.
+    contact_radius_m:
+        Radius of the contact patch at nominal pressure (8 to 12 mm patch of a 16 mm finger).
+        It scales as pressure^(1/3) (Hertz contact) and sets the dwell 2 a / v.
+    trace_sigma0_m:
+        Lateral standard deviation of a fresh trace at nominal pressure (notes: 3 to 5 mm; the
+        upper end for a 16 mm finger); scales as pressure^(1/3).
+    surface_loss_w_m2k:
+        Loss of the warm spot to the room after lift-off, W/(m^2 K). A spot a few kelvin warm
+        and a centimetre wide loses little by convection; 3 W/(m^2 K) reproduces the notes'
+        decay values (3.7, 2.1, 0.94, 0.51 K at 0.5, 2, 10, 30 s on ABS) together with lateral
+        diffusion. 0 means insulated.
+    wall_thickness_m:
+        Wall thickness for the depth conduction (the plate's 10 mm); the back is insulated.
+    hover_s, approach_s, lift_s, tail_s:
+        Hover before the approach, the descent onto the start point, the lift-off after the
+        end point, and frames after lift-off (the estimator still sees the last trace).
+    hover_height_m:
+        Fingertip height above the surface while hovering.
+    finger_pitch_deg:
+        Angle between the index finger and the surface (45 degrees: a pointing finger).
+    hand_azimuth_deg:
+        Direction from the fingertip to the wrist in the table plane, degrees from +x toward +y.
+        -30: the operator stands to the right of the object, slightly toward the sensors, so the
+        hand occludes the contact area from the sensors.
+    depth_scale, rgb_scale:
+        Resolution factors of the 3D sensor and the RGB camera (same field of view) for fast
+        tests and previews; the thermal camera keeps its native 320 x 256.
+    depth_noise_m:
+        Depth noise standard deviation at 1 m for a surface facing the sensor (GOBO class:
+        0.1 to 0.2 mm); grows with z^2 and with the incidence angle.
+    depth_dropout:
+        Fraction of random missing depth pixels (matching failures of the stereo matcher).
+    grazing_limit_deg:
+        Incidence angle beyond which the 3D sensor reconstructs nothing.
+    stereo_baseline_m:
+        Offset along the sensor's x axis of its second camera/projector; surface the second
+        view cannot see has no depth (the shadow beside the finger).
+    rgb_noise_dn:
+        Read noise of the colour camera in 8-bit counts (shot noise is added on top).
+    thermal_netd_k:
+        Temporal noise of the thermal camera (FLIR A35: below 50 mK).
+    thermal_psf_px:
+        Standard deviation of the thermal optics' Gaussian point spread, pixels.
+    thermal_count_k:
+        Quantization step (FLIR TemperatureLinear 0.04 K per count, 14 bit).
+    stream_offsets_s:
+        Capture time offsets of the depth, RGB and thermal streams from the frame clock; each
+        stream is rendered at its own time. Zero: a hardware-triggered rig.
+    """
+
+    object: str = "plate"
+    mesh_scale: float = 1.0
+    stroke: str = "line"
+    polyline_object_m: tuple[tuple[float, float], ...] | None = None
+    length_m: float = 0.15
+    speed_m_s: float = 0.03
+    material: str = "abs"
+    ambient_c: float = 22.0
+    object_c: float = 22.0
+    skin_c: float = 33.0
+    seconds: float | None = None
+    frame_rate_hz: float = 10.0
+    seed: int = 0
+    finger_width_m: float = 0.016
+    skin_rgb: tuple[float, float, float] = (0.87, 0.67, 0.55)
+    object_rgb: tuple[float, float, float] | None = None
+    pressure_variation: float = 0.3
+    contact_radius_m: float = 0.005
+    trace_sigma0_m: float = 0.005
+    surface_loss_w_m2k: float = 3.0
+    wall_thickness_m: float = 0.01
+    hover_s: float = 0.5
+    approach_s: float = 0.6
+    lift_s: float = 0.6
+    tail_s: float = 2.0
+    hover_height_m: float = 0.04
+    finger_pitch_deg: float = 45.0
+    hand_azimuth_deg: float = -30.0
+    depth_scale: float = 1.0
+    rgb_scale: float = 1.0
+    depth_noise_m: float = 0.00015
+    depth_dropout: float = 0.003
+    grazing_limit_deg: float = 78.0
+    stereo_baseline_m: float = 0.15
+    rgb_noise_dn: float = 2.0
+    thermal_netd_k: float = 0.05
+    thermal_psf_px: float = 1.0
+    thermal_count_k: float = 0.04
+    stream_offsets_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        if self.polyline_object_m is not None:
+            try:
+                pts = tuple((float(p[0]), float(p[1])) for p in self.polyline_object_m)
+            except (TypeError, IndexError, ValueError) as exc:
+                raise ValueError(
+                    "SimulationConfig.polyline_object_m must be a sequence of (x, y) points in metres"
+                ) from exc
+            object.__setattr__(self, "polyline_object_m", pts)
+        for name in ("skin_rgb", "object_rgb", "stream_offsets_s"):
+            v = getattr(self, name)
+            if v is not None:
+                object.__setattr__(self, name, tuple(float(x) for x in v))
+        self._validate()
+
+    def _fail(self, name: str, problem: str) -> None:
+        raise ValueError(f"SimulationConfig.{name}={getattr(self, name)!r}: {problem}")
+
+    def _validate(self) -> None:  # noqa: C901 - a flat list of checks reads best
+        if self.object not in OBJECTS:
+            p = Path(self.object)
+            if p.suffix.lower() not in MESH_SUFFIXES:
+                self._fail("object", f"must be one of {OBJECTS} or a mesh file ({', '.join(MESH_SUFFIXES)})")
+            if not p.is_file():
+                self._fail("object", "mesh file does not exist")
+        if self.stroke not in STROKES:
+            self._fail("stroke", f"must be one of {STROKES}")
+        if self.stroke == "polyline":
+            if self.polyline_object_m is None or len(self.polyline_object_m) < 2:
+                self._fail("polyline_object_m", "stroke='polyline' needs at least two (x, y) points")
+            assert self.polyline_object_m is not None
+            if not all(math.isfinite(c) for p in self.polyline_object_m for c in p):
+                self._fail("polyline_object_m", "points must be finite")
+        if self.material.lower() not in MATERIALS:
+            self._fail("material", f"must be one of {sorted(MATERIALS)}")
+        positive = {
+            "mesh_scale": (0.0, 1e3),
+            "length_m": (0.005, 2.0),
+            "speed_m_s": (0.001, 1.0),
+            "frame_rate_hz": (0.1, 60.0),
+            "finger_width_m": (0.005, 0.04),
+            "contact_radius_m": (0.0005, 0.02),
+            "trace_sigma0_m": (0.0005, 0.03),
+            "wall_thickness_m": (0.0005, 0.5),
+            "hover_height_m": (0.005, 0.3),
+            "depth_scale": (0.05, 2.0),
+            "rgb_scale": (0.05, 2.0),
+            "thermal_count_k": (1e-4, 1.0),
+        }
+        for name, (lo, hi) in positive.items():
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and lo < v <= hi):
+                self._fail(name, f"must lie in ({lo}, {hi}]")
+        non_negative = (
+            "surface_loss_w_m2k",
+            "hover_s",
+            "approach_s",
+            "lift_s",
+            "tail_s",
+            "depth_noise_m",
+            "rgb_noise_dn",
+            "thermal_netd_k",
+            "thermal_psf_px",
+        )
+        for name in non_negative:
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v >= 0.0):
+                self._fail(name, "must be a finite number >= 0")
+        for name in ("ambient_c", "object_c", "skin_c"):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and -40.0 <= v <= 80.0):
+                self._fail(name, "must be a temperature in degrees Celsius between -40 and 80")
+        if self.contact_radius_m >= self.finger_width_m / 2:
+            self._fail(
+                "contact_radius_m", f"must be smaller than the finger radius {self.finger_width_m / 2}"
+            )
+        for name in ("pressure_variation", "depth_dropout"):
+            v = float(getattr(self, name))
+            if not (0.0 <= v <= 1.0):
+                self._fail(name, "must lie in [0, 1]")
+        if not (0.0 < self.grazing_limit_deg < 90.0):
+            self._fail("grazing_limit_deg", "must lie in (0, 90) degrees")
+        if not (15.0 <= self.finger_pitch_deg <= 80.0):
+            self._fail("finger_pitch_deg", "must lie in [15, 80] degrees")
+        if not math.isfinite(self.hand_azimuth_deg):
+            self._fail("hand_azimuth_deg", "must be finite")
+        if not (0.0 < abs(self.stereo_baseline_m) <= 1.0):
+            self._fail("stereo_baseline_m", "must be non-zero and at most 1 m")
+        if self.seconds is not None and not (math.isfinite(self.seconds) and 0.0 < self.seconds <= 3600.0):
+            self._fail("seconds", "must be None or in (0, 3600] s")
+        if not isinstance(self.seed, int) or self.seed < 0:
+            self._fail("seed", "must be a non-negative integer")
+        for name in ("skin_rgb", "object_rgb"):
+            v = getattr(self, name)
+            if v is not None and (len(v) != 3 or not all(0.0 <= c <= 1.0 for c in v)):
+                self._fail(name, "must be three numbers in [0, 1]")
+        if len(self.stream_offsets_s) != 3 or not all(abs(x) <= 0.1 for x in self.stream_offsets_s):
+            self._fail("stream_offsets_s", "must be three offsets (depth, rgb, thermal) of at most 0.1 s")
+
+    @property
+    def is_mesh_file(self) -> bool:
+        """Whether ``object`` names a mesh file rather than a built-in shape."""
+        return self.object not in OBJECTS
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-serializable dict (tuples become lists)."""
+        d = asdict(self)
+        for k, v in d.items():
+            if isinstance(v, tuple):
+                d[k] = [list(x) if isinstance(x, tuple) else x for x in v]
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> SimulationConfig:
+        """Inverse of :meth:`to_dict`; unknown keys are an error naming them."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ValueError(f"SimulationConfig: unknown fields {unknown}")
+        kw = dict(d)
+        if kw.get("polyline_object_m") is not None:
+            kw["polyline_object_m"] = tuple(tuple(p) for p in kw["polyline_object_m"])
+        for k in ("skin_rgb", "object_rgb", "stream_offsets_s"):
+            if kw.get(k) is not None:
+                kw[k] = tuple(kw[k])
+        return cls(**kw)

@@ -1,0 +1,257 @@
+"""The stroke: the path on the surface, its timing and pressure, and the fingertip's motion.
+
+Paths are drawn in the object's xy plane (the table frame, metres) and projected straight
+down onto the object's top surface; times follow the 3D arc length at constant speed.
+Timeline: hover above the start, approach, stroke (contact), lift-off, retreat.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from thermoteach_app.core.sensors.simulated.config import SimulationConfig
+from thermoteach_app.core.sensors.simulated.heat import ContactSamples
+from thermoteach_app.core.sensors.simulated.scene import Mesh, build_scene, cast
+
+F64 = NDArray[np.float64]
+
+#: Spacing of the dense stroke polyline and of the heat samples, metres (well below the
+#: thermal camera's 1.3 mm pixel and the trace's 5 mm width).
+SAMPLE_SPACING_M = 0.0005
+#: How far the hand retreats (m) and over how long (s) after the lift-off.
+RETREAT_M, RETREAT_S = 0.15, 1.0
+
+
+def path_xy(cfg: SimulationConfig) -> F64:
+    """Vertices (N, 2) of the stroke's path in the object's xy plane, metres (densely sampled for curves)."""
+    length = cfg.length_m
+    if cfg.stroke == "line":
+        return np.array([[-length / 2, 0.0], [length / 2, 0.0]])
+    if cfg.stroke == "arc":
+        sweep = 2 * np.pi / 3
+        r = length / sweep
+        th = np.linspace(np.pi / 2 + sweep / 2, np.pi / 2 - sweep / 2, 400)
+        pts = r * np.stack([np.cos(th), np.sin(th)], axis=1)
+        pts[:, 1] -= (r + r * np.cos(sweep / 2)) / 2
+        return pts
+    if cfg.stroke == "zigzag":
+        legs, amp = 4, length / 10
+        leg = length / legs
+        dx = np.sqrt(leg**2 - (2 * amp) ** 2)
+        xs = (np.arange(legs + 1) - legs / 2) * dx
+        ys = np.where(np.arange(legs + 1) % 2 == 0, -amp, amp)
+        return np.stack([xs, ys], axis=1)
+    if cfg.stroke == "spiral":
+        # Archimedean spiral outward from r0 with a 20 mm pitch (twice a finger's contact width,
+        # so that neighbouring turns stay apart); the number of turns sets the length.
+        r0, pitch = 0.006, 0.02
+        lo, hi = 0.0, 20.0
+        for _ in range(60):
+            turns = (lo + hi) / 2
+            th = np.linspace(0.0, 2 * np.pi * turns, 4000)
+            r = r0 + pitch * th / (2 * np.pi)
+            p = r[:, None] * np.stack([np.cos(th), np.sin(th)], axis=1)
+            if np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)) < length:
+                lo = turns
+            else:
+                hi = turns
+        return p
+    assert cfg.polyline_object_m is not None
+    return np.asarray(cfg.polyline_object_m, dtype=np.float64)
+
+
+def _resample(xy: F64, spacing: float) -> F64:
+    seg = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] <= 0:
+        raise ValueError("SimulationConfig.polyline_object_m: the path has zero length")
+    n = max(2, int(np.ceil(s[-1] / spacing)) + 1)
+    si = np.linspace(0.0, s[-1], n)
+    return np.stack([np.interp(si, s, xy[:, 0]), np.interp(si, s, xy[:, 1])], axis=1)
+
+
+def project_onto(obj: Mesh, xy: F64) -> tuple[F64, F64]:
+    """Project (N, 2) xy points straight down onto ``obj``: surface points (N, 3) and upward normals (N, 3)."""
+    scene, _ = build_scene([obj])
+    top = float(obj.vertices[:, 2].max()) + 0.5
+    origins = np.column_stack([xy, np.full(xy.shape[0], top)])
+    dirs = np.tile([0.0, 0.0, -1.0], (xy.shape[0], 1))
+    ans = cast(scene, origins, dirs)
+    t = ans["t_hit"].astype(np.float64)
+    bad = ~np.isfinite(t)
+    if np.any(bad):
+        x, y = xy[np.flatnonzero(bad)[0]]
+        raise ValueError(
+            f"SimulationConfig.stroke: the path leaves the object at ({x:.3f}, {y:.3f}) m "
+            "(shorten length_m or move the polyline onto the object)"
+        )
+    pts = origins + dirs * t[:, None]
+    n = ans["primitive_normals"].astype(np.float64)
+    n[n[:, 2] < 0] *= -1
+    return pts, n
+
+
+def _smoothstep(x: F64 | float) -> F64:
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3 - 2 * x)
+
+
+@dataclass
+class StrokePlan:
+    """The planned stroke in the world frame.
+
+    Attributes
+    ----------
+    points, normals:
+        (M, 3) dense true contact path on the surface (m) and its outward normals.
+    arclength_m:
+        (M,) arc length along the path from its start.
+    times_s:
+        (M,) time the contact centre passes each point.
+    pressure:
+        (M,) normalized finger pressure (1 = nominal).
+    contact_radius_m:
+        (M,) radius of the contact patch.
+    t_touch_s, t_lift_s:
+        Touch-down at the path's start and lift-off at its end, seconds.
+    duration_s:
+        Length of the recording, seconds.
+    """
+
+    points: F64
+    normals: F64
+    arclength_m: F64
+    times_s: F64
+    pressure: F64
+    contact_radius_m: F64
+    t_touch_s: float
+    t_lift_s: float
+    duration_s: float
+    speed_m_s: float
+    finger_radius_m: float
+    hover_height_m: float
+    approach_s: float
+    lift_s: float
+    retreat_dir: F64
+
+    def contact_samples(self, delta_c_k: float, sigma0_m: float, nominal_radius_m: float) -> ContactSamples:
+        """Heat samples: one per path point, covered while the contact patch passes over it.
+
+        ``delta_c_k`` is the contact excess T_c - T_object (K) of a full contact, scaled by
+        :func:`contact_quality` of the local pressure; ``sigma0_m`` the lateral width at nominal
+        pressure, scaled like the contact radius.
+        """
+        v = self.speed_m_s
+        a = self.contact_radius_m
+        start = np.maximum(self.t_touch_s, self.times_s - a / v)
+        end = np.minimum(self.t_lift_s, self.times_s + a / v)
+        ds = np.gradient(self.arclength_m)
+        return ContactSamples(
+            points=self.points.copy(),
+            t_end_s=end,
+            dwell_s=np.maximum(end - start, 1e-3),
+            delta_c_k=delta_c_k * contact_quality(self.pressure),
+            sigma0_m=sigma0_m * a / nominal_radius_m,
+            ds_m=ds,
+        )
+
+    def in_contact(self, t: float) -> bool:
+        """Whether the fingertip touches the surface at time ``t`` (s)."""
+        return self.t_touch_s <= t <= self.t_lift_s
+
+    def state(self, t: float) -> tuple[F64, F64, F64, float]:
+        """Fingertip at time ``t``: contact/foot point (3,), surface normal (3,), tip sphere centre (3,), pressure.
+
+        The foot point is the surface point under the fingertip (the contact point while in
+        contact); the pressure is 0 while lifted.
+        """
+        s_t = np.clip((t - self.t_touch_s) * self.speed_m_s, 0.0, self.arclength_m[-1])
+        foot = np.array([np.interp(s_t, self.arclength_m, self.points[:, k]) for k in range(3)])
+        nrm = np.array([np.interp(s_t, self.arclength_m, self.normals[:, k]) for k in range(3)])
+        nrm /= np.linalg.norm(nrm)
+        a = float(np.interp(s_t, self.arclength_m, self.contact_radius_m))
+        indent = a * a / (2 * self.finger_radius_m)
+        r = self.finger_radius_m
+        if t < self.t_touch_s:
+            f = _smoothstep((self.t_touch_s - t) / max(self.approach_s, 1e-9))
+            height = -indent + (self.hover_height_m + indent) * float(f)
+            return foot, nrm, foot + nrm * (r + height), 0.0
+        if t <= self.t_lift_s:
+            p = float(np.interp(s_t, self.arclength_m, self.pressure))
+            return foot, nrm, foot + nrm * (r - indent), p
+        f = float(_smoothstep((t - self.t_lift_s) / max(self.lift_s, 1e-9)))
+        g = float(_smoothstep((t - self.t_lift_s - self.lift_s) / RETREAT_S))
+        height = -indent + (self.hover_height_m + indent) * f + 0.05 * g
+        return foot, nrm, foot + nrm * (r + height) + self.retreat_dir * (RETREAT_M * g), 0.0
+
+
+#: Pressure (normalized) at which the skin-object thermal contact conductance is half its
+#: saturation value: a light touch has little real contact area, so less of the contact
+#: temperature reaches the surface (contact resistance).
+CONTACT_HALF_PRESSURE = 0.5
+
+
+def contact_quality(pressure: F64) -> F64:
+    """Fraction (M,) of the ideal contact excess reached at normalized pressure (M,); 1 at nominal pressure."""
+    p = np.asarray(pressure, dtype=np.float64)
+    return p * (1.0 + CONTACT_HALF_PRESSURE) / (p + CONTACT_HALF_PRESSURE)
+
+
+def pressure_profile(s: F64, variation: float, rng: np.random.Generator) -> F64:
+    """Normalized pressure (M,) along arc length ``s`` (M,) m: 1 +- ``variation``, smooth (30 to 100 mm waves)."""
+    f = np.zeros_like(s)
+    for _ in range(3):
+        lam = rng.uniform(0.03, 0.10)
+        f += rng.uniform(0.5, 1.0) * np.sin(2 * np.pi * s / lam + rng.uniform(0, 2 * np.pi))
+    f /= max(float(np.max(np.abs(f))), 1e-9)
+    return np.clip(1.0 + variation * f, 0.2, 2.0)
+
+
+def plan_stroke(cfg: SimulationConfig, obj: Mesh, rng: np.random.Generator) -> StrokePlan:
+    """Project the configured path onto ``obj``, time it and give it a pressure profile.
+
+    Generated shapes are scaled so that their length on the surface is ``cfg.length_m``; a
+    user's polyline keeps its own size.
+    """
+    xy = path_xy(cfg)
+    for _ in range(3):
+        dense = _resample(xy, SAMPLE_SPACING_M / 4)
+        pts, _ = project_onto(obj, dense)
+        s3 = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+        if cfg.stroke == "polyline" or abs(s3[-1] - cfg.length_m) < 1e-4:
+            break
+        # length_m is the length on the surface: shrink the drawn shape about its centre.
+        centre = 0.5 * (xy.min(axis=0) + xy.max(axis=0))
+        xy = centre + (xy - centre) * (cfg.length_m / s3[-1])
+    n = max(2, int(np.ceil(s3[-1] / SAMPLE_SPACING_M)) + 1)
+    si = np.linspace(0.0, s3[-1], n)
+    xy_i = np.stack([np.interp(si, s3, dense[:, 0]), np.interp(si, s3, dense[:, 1])], axis=1)
+    points, normals = project_onto(obj, xy_i)
+    arclength = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    pressure = pressure_profile(arclength, cfg.pressure_variation, rng)
+    radius = cfg.contact_radius_m * np.cbrt(pressure)
+    t_touch = cfg.hover_s + cfg.approach_s
+    times = t_touch + arclength / cfg.speed_m_s
+    t_lift = float(times[-1])
+    duration = cfg.seconds if cfg.seconds is not None else t_lift + cfg.lift_s + cfg.tail_s
+    az = np.deg2rad(cfg.hand_azimuth_deg)
+    return StrokePlan(
+        points=points,
+        normals=normals,
+        arclength_m=arclength,
+        times_s=times,
+        pressure=pressure,
+        contact_radius_m=radius,
+        t_touch_s=t_touch,
+        t_lift_s=t_lift,
+        duration_s=float(duration),
+        speed_m_s=cfg.speed_m_s,
+        finger_radius_m=cfg.finger_width_m / 2,
+        hover_height_m=cfg.hover_height_m,
+        approach_s=cfg.approach_s,
+        lift_s=cfg.lift_s,
+        retreat_dir=np.array([np.cos(az), np.sin(az), 0.0]),
+    )
