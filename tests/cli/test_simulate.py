@@ -1,0 +1,47 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+from thermoteach_app.cli import main
+from thermoteach_app.core.recording import Recording
+
+
+def test_simulate_writes_a_recording_with_truth(tmp_path, capsys):
+    out = tmp_path / "rec"
+    rc = main(["simulate", "--object", "plate", "--stroke", "line", "--length", "0.05", "--speed", "0.05",
+               "--seconds", "1.5", "--fps", "10", "--resolution-scale", "0.2", "--seed", "3", "--out", str(out)])
+    assert rc == 0
+    assert "wrote 16 frames spanning 1.5 s" in capsys.readouterr().out
+    rec = Recording.open(out)
+    assert len(rec) == 16 and rec.has_truth
+    stroke = rec.stroke_truth()
+    # the true stroke is a 5 cm straight line
+    length = np.sum(np.linalg.norm(np.diff(stroke.polyline_sensor, axis=0), axis=1))
+    assert abs(length - 0.05) < 1e-3
+    touching = [rec.truth(i).contact_point_sensor is not None for i in range(len(rec))]
+    assert any(touching) and not touching[0]  # hover first, then contact
+    rc = main(["info", str(out), "--json"])
+    info = json.loads(capsys.readouterr().out)
+    assert rc == 0 and info["frames"] == 16
+
+
+def test_simulate_bad_input_is_one_line_and_exit_2(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "thermoteach_app.cli", "simulate", "--speed", "-1", "--out", str(tmp_path / "r")],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "speed_m_s" in lines[0] and "Traceback" not in proc.stderr
+
+
+def test_simulate_refuses_to_overwrite(tmp_path, capsys):
+    out = tmp_path / "rec"
+    out.mkdir()
+    (out / "precious.txt").write_text("keep me")
+    rc = main(["simulate", "--seconds", "0.3", "--resolution-scale", "0.2", "--out", str(out)])
+    assert rc == 2
+    assert "not empty" in capsys.readouterr().err
+    assert (out / "precious.txt").read_text() == "keep me"

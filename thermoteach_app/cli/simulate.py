@@ -1,0 +1,124 @@
+"""``thermoteach simulate``: record a stroke in the simulated teaching cell, with ground truth."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from thermoteach_app.errors import ThermoTeachError
+
+
+class SimulateError(ThermoTeachError):
+    """Invalid simulation parameters or an output folder that cannot be written."""
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the ``simulate`` subcommand."""
+    p = sub.add_parser(
+        "simulate",
+        help="record a finger stroke in the simulated teaching cell (with ground truth)",
+        description="Render a finger stroke over a work object in the simulated teaching cell "
+        "(3D sensor, RGB and thermal camera from a physically based heat trace) and write it as a "
+        "recording folder with ground truth (true contact points, stroke, hand labels, rig).",
+    )
+    p.add_argument(
+        "--object",
+        default="plate",
+        help="plate, cylinder, freeform, or the path of an STL/PLY/OBJ mesh in metres (default: plate)",
+    )
+    p.add_argument(
+        "--stroke", default="line", choices=["line", "arc", "zigzag", "spiral"], help="path shape (default: line)"
+    )
+    p.add_argument("--length", type=float, default=0.15, metavar="M", help="stroke length in metres (default: 0.15)")
+    p.add_argument(
+        "--speed", type=float, default=0.03, metavar="M_PER_S", help="fingertip speed in m/s (default: 0.03)"
+    )
+    p.add_argument(
+        "--material",
+        default="abs",
+        choices=["abs", "pla", "wood", "aluminium"],
+        help="material of the work object (default: abs)",
+    )
+    p.add_argument(
+        "--seconds",
+        type=float,
+        default=None,
+        metavar="S",
+        help="recording duration in seconds (default: the whole stroke, lift-off and 2 s after)",
+    )
+    p.add_argument("--fps", type=float, default=10.0, help="frames per second of the streams (default: 10)")
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default: 0)")
+    p.add_argument(
+        "--resolution-scale",
+        type=float,
+        default=1.0,
+        metavar="F",
+        help="scale of the 3D sensor's and RGB camera's resolution, for quick trials (default: 1.0)",
+    )
+    p.add_argument(
+        "--calibration-session",
+        action="store_true",
+        help="write a simulated calibration session (chessboard views and robot touch points) instead of a stroke",
+    )
+    p.add_argument("--views", type=int, default=20, help="views of a calibration session (default: 20)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing recording folder")
+    p.add_argument("--out", required=True, type=Path, metavar="DIR", help="recording folder to create")
+    p.set_defaults(func=run)
+
+
+def _progress_bar(total: int | None):  # noqa: ANN202 - a tqdm bar or None
+    if not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="frame", desc="simulating", file=sys.stderr)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Write the recording (or calibration session) and print where it is."""
+    if args.calibration_session:
+        return _calibration_session(args)
+    from thermoteach_app.core.recording import record
+    from thermoteach_app.core.sensors.simulated.cell import SimulatedCell
+    from thermoteach_app.core.sensors.simulated.config import SimulationConfig
+
+    try:
+        config = SimulationConfig(
+            object=args.object,
+            stroke=args.stroke,
+            length_m=args.length,
+            speed_m_s=args.speed,
+            material=args.material,
+            seconds=args.seconds,
+            frame_rate_hz=args.fps,
+            seed=args.seed,
+            depth_scale=args.resolution_scale,
+            rgb_scale=args.resolution_scale,
+        )
+        cell = SimulatedCell(config)
+    except ValueError as exc:
+        raise SimulateError(str(exc)) from None
+    bar = _progress_bar(cell.n_frames)
+    try:
+        record(
+            cell,
+            args.out,
+            overwrite=args.overwrite,
+            progress=(lambda done, total: bar.update(1)) if bar is not None else None,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+        cell.close()
+    span_s = (cell.n_frames - 1) / config.frame_rate_hz
+    print(f"wrote {cell.n_frames} frames spanning {span_s:.1f} s to {args.out}")
+    return 0
+
+
+def _calibration_session(args: argparse.Namespace) -> int:
+    from thermoteach_app.core.calibration.simulated_session import write_simulated_session
+
+    out = write_simulated_session(args.out, n_views=args.views, seed=args.seed)
+    print(f"wrote a simulated calibration session with {args.views} views to {out}")
+    return 0
