@@ -1,0 +1,164 @@
+"""``thermoteach-app``: start the operator window on the simulated cell or a recording.
+
+Usage::
+
+    thermoteach-app                          # the simulated teaching cell, looping
+    thermoteach-app --recording DIR          # replay a recording folder instead
+    thermoteach-app --screenshot shot.png --quit-after 5    # headless screenshot, then quit
+
+Exit codes: 0 ok; 2 (headless runs) the source could not be opened or the screenshot not written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from thermoteach_app import __version__
+from thermoteach_app.ui.sources import LIVE_VIEW_SCALE, SourceSpec, open_recording, open_simulated_cell
+
+PROG = "thermoteach-app"
+#: Seconds before the screenshot when ``--screenshot`` is given without ``--quit-after``:
+#: enough for the first frames of the simulator to arrive.
+DEFAULT_SCREENSHOT_DELAY_S = 3.0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command-line options of the app."""
+    p = argparse.ArgumentParser(prog=PROG, description="ThermoTeach operator window (live RGB-D-T view).")
+    p.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    p.add_argument(
+        "--recording", type=Path, metavar="DIR", help="replay this recording folder instead of the simulator"
+    )
+    p.add_argument("--no-loop", action="store_true", help="play a recording once instead of looping it")
+    p.add_argument(
+        "--object",
+        dest="object_name",
+        metavar="NAME",
+        help="simulated work object: plate, cylinder, freeform or a mesh file (default plate)",
+    )
+    p.add_argument(
+        "--stroke", metavar="NAME", help="simulated stroke: line, arc, zigzag, spiral (default line)"
+    )
+    p.add_argument(
+        "--scale",
+        type=_positive_float,
+        default=LIVE_VIEW_SCALE,
+        help=f"resolution factor of the simulated 3D sensor and RGB camera (default {LIVE_VIEW_SCALE})",
+    )
+    p.add_argument(
+        "--fps",
+        type=_positive_float,
+        metavar="HZ",
+        help="frame rate of the simulation, or of a recording's replay (default: the source's own)",
+    )
+    p.add_argument(
+        "--screenshot", type=Path, metavar="FILE", help="save a PNG of the window just before quitting"
+    )
+    p.add_argument(
+        "--quit-after",
+        type=_positive_float,
+        metavar="SECONDS",
+        help="quit this many seconds after the source is open",
+    )
+    return p
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+    return value
+
+
+def make_default_sensor(args: argparse.Namespace) -> SourceSpec:
+    """The source the app starts on: the recording of ``--recording``, else the simulated cell (looping).
+
+    Raises
+    ------
+    ThermoTeachError
+        If the source cannot be opened (message names the file or option).
+    """
+    if args.recording is not None:
+        return open_recording(args.recording, loop=not args.no_loop)
+    return open_simulated_cell(args.object_name, args.stroke, args.fps, args.scale)
+
+
+def describe_default_source(args: argparse.Namespace) -> str:
+    """What :func:`make_default_sensor` will open, for the status bar while it opens."""
+    return f"recording {args.recording}" if args.recording is not None else "simulated cell"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the app; returns the exit code.
+
+    The window opens at once; the source opens on a worker thread (the simulator takes a few
+    seconds to set up). ``--quit-after`` counts from the moment the source is open.
+    """
+    args = build_parser().parse_args(argv)
+    headless = args.screenshot is not None or args.quit_after is not None
+
+    from PySide6.QtCore import QTimer
+    from PySide6.QtWidgets import QApplication
+
+    from thermoteach_app.core.session import LiveSession
+    from thermoteach_app.ui.main_window import MainWindow
+    from thermoteach_app.ui.theme import apply_theme
+
+    app = QApplication.instance() or QApplication([PROG])
+    app.setApplicationName("ThermoTeach")
+    app.setApplicationVersion(__version__)
+    apply_theme(app)
+
+    session = LiveSession(None)
+    window = MainWindow(session, fps=args.fps, show_dialogs=not headless)
+    result = {"rc": 0}
+
+    def finish() -> None:
+        if args.screenshot is not None and result["rc"] == 0:
+            result["rc"] = save_screenshot(window, args.screenshot)
+        window.close()
+        app.quit()
+
+    def on_source_opened(ok: bool) -> None:
+        if not ok:
+            print(f"{PROG}: error: {window.last_error}", file=sys.stderr)
+            if headless:
+                result["rc"] = 2
+                QTimer.singleShot(0, finish)
+                return
+        quit_after = args.quit_after or (DEFAULT_SCREENSHOT_DELAY_S if args.screenshot is not None else None)
+        if quit_after is not None:
+            QTimer.singleShot(int(quit_after * 1000), finish)
+
+    window.source_opened.connect(on_source_opened)
+    window.show()
+    window.open_source(lambda: make_default_sensor(args), describe_default_source(args))
+    try:
+        app.exec()
+    finally:
+        window.close()
+        session.close()
+    return result["rc"]
+
+
+def save_screenshot(window, path: Path) -> int:
+    """Write a PNG of ``window``; returns 0, or 2 with a message on stderr if it cannot be written."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        print(f"{PROG}: error: {path.parent}: cannot create the folder ({exc.strerror})", file=sys.stderr)
+        return 2
+    if not window.grab().save(str(path), "PNG"):
+        print(f"{PROG}: error: {path}: could not write the screenshot", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,199 @@
+"""Generic image widgets: an aspect-keeping image view with pixel hover, and a vertical colour bar.
+
+They know nothing about sensors; :mod:`thermoteach_app.ui.sensor_view` builds the panes from them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+from PySide6.QtCore import QPointF, QRectF, QSize, Qt, Signal
+from PySide6.QtGui import QColor, QImage, QMouseEvent, QPainter, QPaintEvent
+from PySide6.QtWidgets import QHBoxLayout, QLabel, QSizePolicy, QVBoxLayout, QWidget
+
+from thermoteach_app.ui.colormaps import colorbar_rgb
+
+#: Background behind the image (letterbox), darker than the window so the image edge shows.
+VIEW_BACKGROUND = QColor(18, 18, 20)
+
+
+def rgb_to_qimage(rgb: NDArray[np.uint8]) -> QImage:
+    """A QImage (Format_RGB888) that owns a copy of the (H, W, 3) uint8 RGB array."""
+    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
+        raise ValueError(f"expected an (H, W, 3) uint8 image, got {rgb.shape} {rgb.dtype}")
+    data = np.ascontiguousarray(rgb)
+    h, w = data.shape[:2]
+    # .copy() detaches the QImage from the numpy buffer, which may be freed after this call
+    return QImage(data.data, w, h, 3 * w, QImage.Format.Format_RGB888).copy()
+
+
+def rgb32_to_qimage(rgb32: NDArray[np.uint32]) -> QImage:
+    """A QImage (Format_RGB32) that owns a copy of the (H, W) uint32 ``0xFFRRGGBB`` array."""
+    if rgb32.ndim != 2 or rgb32.dtype != np.uint32:
+        raise ValueError(f"expected an (H, W) uint32 image, got {rgb32.shape} {rgb32.dtype}")
+    data = np.ascontiguousarray(rgb32)
+    h, w = data.shape
+    return QImage(data.data, w, h, 4 * w, QImage.Format.Format_RGB32).copy()
+
+
+class ImageView(QWidget):
+    """Shows one image scaled to fit (aspect kept, centred) and reports the pixel under the mouse.
+
+    Signals
+    -------
+    hovered(object)
+        ``(col, row)`` of the image pixel under the cursor, or None when it leaves the image.
+    """
+
+    hovered = Signal(object)
+
+    def __init__(self, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self._image: QImage | None = None
+        self._hover: tuple[int, int] | None = None
+        self.setMouseTracking(True)
+        self.setMinimumSize(160, 120)
+        self.setSizePolicy(QSizePolicy.Policy.Expanding, QSizePolicy.Policy.Expanding)
+
+    def image(self) -> QImage | None:
+        """The image shown (full resolution), or None."""
+        return self._image
+
+    def set_image(self, image: QImage | None) -> None:
+        self._image = image
+        self.update()
+
+    def sizeHint(self) -> QSize:  # noqa: N802 - Qt override
+        return QSize(480, 384)
+
+    def image_rect(self) -> QRectF:
+        """Where the image is drawn, in widget coordinates (empty without an image)."""
+        if self._image is None or self._image.isNull():
+            return QRectF()
+        iw, ih = self._image.width(), self._image.height()
+        scale = min(self.width() / iw, self.height() / ih)
+        w, h = iw * scale, ih * scale
+        return QRectF((self.width() - w) / 2.0, (self.height() - h) / 2.0, w, h)
+
+    def pixel_at(self, pos: QPointF) -> tuple[int, int] | None:
+        """Image pixel ``(col, row)`` under widget position ``pos``, or None outside the image."""
+        rect = self.image_rect()
+        if rect.isEmpty() or not rect.contains(pos):
+            return None
+        assert self._image is not None
+        col = math.floor((pos.x() - rect.x()) * self._image.width() / rect.width())
+        row = math.floor((pos.y() - rect.y()) * self._image.height() / rect.height())
+        if 0 <= col < self._image.width() and 0 <= row < self._image.height():
+            return col, row
+        return None
+
+    def widget_pos_of(self, col: int, row: int) -> QPointF:
+        """Widget position of the centre of image pixel (col, row) (the inverse of :meth:`pixel_at`)."""
+        rect = self.image_rect()
+        if rect.isEmpty():
+            raise ValueError("no image shown")
+        assert self._image is not None
+        return QPointF(
+            rect.x() + (col + 0.5) * rect.width() / self._image.width(),
+            rect.y() + (row + 0.5) * rect.height() / self._image.height(),
+        )
+
+    def paintEvent(self, event: QPaintEvent) -> None:  # noqa: N802 - Qt override
+        painter = QPainter(self)
+        painter.fillRect(self.rect(), VIEW_BACKGROUND)
+        if self._image is not None and not self._image.isNull():
+            painter.drawImage(self.image_rect(), self._image)
+        else:
+            painter.setPen(QColor(130, 130, 135))
+            painter.drawText(self.rect(), Qt.AlignmentFlag.AlignCenter, "no image")
+        painter.end()
+
+    def mouseMoveEvent(self, event: QMouseEvent) -> None:  # noqa: N802 - Qt override
+        self._set_hover(self.pixel_at(event.position()))
+        super().mouseMoveEvent(event)
+
+    def leaveEvent(self, event) -> None:  # noqa: N802 - Qt override
+        self._set_hover(None)
+        super().leaveEvent(event)
+
+    def _set_hover(self, pixel: tuple[int, int] | None) -> None:
+        if pixel != self._hover:
+            self._hover = pixel
+            self.hovered.emit(pixel)
+
+    @property
+    def hover_pixel(self) -> tuple[int, int] | None:
+        return self._hover
+
+
+class _BarStrip(QWidget):
+    def __init__(self, cmap: str, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self._cmap = cmap
+        self._image: QImage | None = None
+        self.setFixedWidth(16)
+        self.setSizePolicy(QSizePolicy.Policy.Fixed, QSizePolicy.Policy.Expanding)
+
+    def paintEvent(self, event: QPaintEvent) -> None:  # noqa: N802 - Qt override
+        h = max(1, self.height())
+        if self._image is None or self._image.height() != h:
+            self._image = rgb_to_qimage(colorbar_rgb(self._cmap, h, 1))
+        painter = QPainter(self)
+        painter.drawImage(QRectF(0, 0, self.width(), h), self._image)
+        painter.setPen(QColor(90, 90, 95))
+        painter.drawRect(0, 0, self.width() - 1, h - 1)
+        painter.end()
+
+
+class ColorBarWidget(QWidget):
+    """A vertical colour bar with the display range's maximum at the top and minimum at the bottom.
+
+    Parameters
+    ----------
+    cmap:
+        Name of the colour map (see :mod:`thermoteach_app.ui.colormaps`).
+    unit:
+        Unit appended to the labels ("°C", "m").
+    decimals:
+        Digits after the decimal point in the labels.
+    """
+
+    def __init__(self, cmap: str, unit: str, decimals: int = 1, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.unit, self.decimals = unit, decimals
+        self.max_label = QLabel("–")
+        self.min_label = QLabel("–")
+        for label in (self.max_label, self.min_label):
+            label.setObjectName("colorbarLabel")
+            label.setAlignment(Qt.AlignmentFlag.AlignLeft | Qt.AlignmentFlag.AlignVCenter)
+        self.strip = _BarStrip(cmap)
+        labels = QVBoxLayout()
+        labels.setContentsMargins(0, 0, 0, 0)
+        labels.addWidget(self.max_label, 0, Qt.AlignmentFlag.AlignTop)
+        labels.addStretch(1)
+        labels.addWidget(self.min_label, 0, Qt.AlignmentFlag.AlignBottom)
+        layout = QHBoxLayout(self)
+        layout.setContentsMargins(4, 0, 0, 0)
+        layout.setSpacing(4)
+        layout.addWidget(self.strip)
+        layout.addLayout(labels)
+        self._range: tuple[float, float] | None = None
+
+    @property
+    def value_range(self) -> tuple[float, float] | None:
+        return self._range
+
+    def format_value(self, value: float) -> str:
+        return f"{value:.{self.decimals}f} {self.unit}"
+
+    def set_range(self, value_range: tuple[float, float] | None) -> None:
+        """Show ``(lo, hi)`` on the labels, or dashes when there is no value."""
+        self._range = value_range
+        if value_range is None:
+            self.max_label.setText("–")
+            self.min_label.setText("–")
+        else:
+            self.min_label.setText(self.format_value(value_range[0]))
+            self.max_label.setText(self.format_value(value_range[1]))

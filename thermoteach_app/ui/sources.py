@@ -1,0 +1,131 @@
+"""Where the app's frames come from: the simulated teaching cell (default) or a recording.
+
+Qt-free. Each opener returns a :class:`SourceSpec`: the open sensor, its one-line
+description for the status bar and a ``reopen`` callable for Restart. The sensor modules are
+imported inside the functions, so starting the app does not load the simulator when it
+replays a recording, and an import problem becomes a message in a dialog.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from thermoteach_app.core.sensors.base import Sensor
+from thermoteach_app.errors import InputFileError, ThermoTeachError
+
+
+@dataclass(frozen=True)
+class SourceSpec:
+    """An opened source: ``sensor``, its status-bar ``description`` and ``reopen`` (fresh sensor from the start)."""
+
+    sensor: Sensor
+    description: str
+    reopen: Callable[[], Sensor] = field(repr=False)
+
+
+def _import_attr(module: str, name: str, what: str) -> Any:
+    try:
+        return getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError) as exc:
+        raise ThermoTeachError(
+            f"{what} is not available in this installation ({module}.{name}: {exc})"
+        ) from exc
+
+
+#: Resolution factor of the simulated 3D sensor and RGB camera in the live view. Half size
+#: (640 x 512) renders in about 0.1 s a frame on one core, so the simulator keeps up with its
+#: 10 Hz; full size costs about 0.6 s a frame. The thermal camera is always native (320 x 256).
+LIVE_VIEW_SCALE = 0.5
+
+
+def simulated_cell_options(
+    object_name: str | None = None,
+    stroke: str | None = None,
+    fps: float | None = None,
+    scale: float = LIVE_VIEW_SCALE,
+) -> dict[str, Any]:
+    """Keyword arguments for ``SimulationConfig`` from the command-line options (only those given)."""
+    options: dict[str, Any] = {"depth_scale": scale, "rgb_scale": scale}
+    if object_name is not None:
+        options["object"] = object_name
+    if stroke is not None:
+        options["stroke"] = stroke
+    if fps is not None:
+        options["frame_rate_hz"] = fps
+    return options
+
+
+def open_simulated_cell(
+    object_name: str | None = None,
+    stroke: str | None = None,
+    fps: float | None = None,
+    scale: float = LIVE_VIEW_SCALE,
+) -> SourceSpec:
+    """The simulated teaching cell, looping its stroke forever (the live view never runs dry).
+
+    Parameters
+    ----------
+    object_name, stroke:
+        ``SimulationConfig.object`` / ``.stroke``; None keeps the simulator's default.
+    fps:
+        Simulated frame rate (Hz); None keeps the simulator's default.
+    scale:
+        Resolution factor of the 3D sensor and the RGB camera.
+
+    Raises
+    ------
+    ThermoTeachError
+        If the simulator is not installed, or an option is not valid for it.
+    """
+    config_cls = _import_attr(
+        "thermoteach_app.core.sensors.simulated.config", "SimulationConfig", "the simulated cell"
+    )
+    cell_cls = _import_attr(
+        "thermoteach_app.core.sensors.simulated.cell", "SimulatedCell", "the simulated cell"
+    )
+    options = simulated_cell_options(object_name, stroke, fps, scale)
+    try:
+        config = config_cls(**options)
+    except (TypeError, ValueError) as exc:
+        raise ThermoTeachError(f"simulated cell: {exc}") from exc
+
+    def reopen() -> Sensor:
+        return cell_cls(config, looping=True)
+
+    description = (
+        f"simulated cell: {config.object}, {config.stroke} stroke, {config.frame_rate_hz:g} Hz (looping)"
+    )
+    return SourceSpec(reopen(), description, reopen)
+
+
+def open_recording(path: str | Path, loop: bool = True) -> SourceSpec:
+    """Replay of the recording folder ``path`` (looping by default, for the live view).
+
+    Raises
+    ------
+    ThermoTeachError
+        ``InputFileError`` naming the file when the folder is missing or not a valid
+        recording; a plain ``ThermoTeachError`` if replay is not installed.
+    """
+    folder = Path(path)
+    if not folder.is_dir():
+        raise InputFileError(folder, "not a folder (a recording is a folder with metadata.json)")
+    replay_cls = _find_replay_sensor()
+
+    def reopen() -> Sensor:
+        return replay_cls(folder, loop=loop)
+
+    return SourceSpec(reopen(), f"recording {folder}", reopen)
+
+
+def _find_replay_sensor() -> Any:
+    for module in ("thermoteach_app.core.recording", "thermoteach_app.core.recording.replay"):
+        try:
+            return importlib.import_module(module).ReplaySensor
+        except (ImportError, AttributeError):
+            continue
+    raise ThermoTeachError("recording replay is not available in this installation (no ReplaySensor)")

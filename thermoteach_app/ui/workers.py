@@ -1,0 +1,296 @@
+"""The one place where the UI runs work off the GUI thread.
+
+:class:`SourceOpener` opens a source (the simulator's set-up takes seconds) on a QThread.
+:class:`FrameWorker` reads frames from a :class:`~thermoteach_app.core.session.LiveSession`'s
+sensor on a QThread, paced at the sensor's frame rate, and hands each frame to the GUI thread
+through a queued signal; the GUI thread then publishes it on the session, so that the
+session's events (and every widget update) happen in the GUI thread.
+
+Flow control: the worker reads the next frame only after the GUI thread has published the
+previous one, so a slow display lowers the frame rate instead of queueing frames without
+bound (and a simulated source is never read ahead of what is shown).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import traceback
+from collections.abc import Callable
+from typing import Any
+
+from PySide6.QtCore import QObject, QThread, Signal, Slot
+
+from thermoteach_app.core.session import SOURCE_ERRORS, FrameUpdate, LiveSession, error_message
+from thermoteach_app.ui.sources import SourceSpec
+
+#: How often a waiting worker checks for stop (s): the longest a stop request waits on an idle worker.
+POLL_S = 0.02
+#: Longest wait for the worker thread to finish on stop (s); a sensor read normally takes a
+#: frame time (tens of ms), a slow simulator step a few hundred.
+STOP_TIMEOUT_S = 5.0
+#: Longest wait for a source being opened when the window closes (s): the simulator's set-up
+#: takes 3 to 10 s on a loaded machine and cannot be interrupted.
+OPEN_TIMEOUT_S = 60.0
+
+
+class _FrameThread(QThread):
+    """Reads frames in ``run()``; talks to the GUI thread only through its signals.
+
+    Every signal carries the thread itself, so that the GUI side can ignore events still queued
+    from a thread it has already stopped and replaced.
+    """
+
+    frame_ready = Signal(object, object)
+    failed = Signal(object, object)
+    exhausted = Signal(object)
+    done = Signal(object)
+
+    def __init__(self, session: LiveSession, period_s: float, parent: QObject | None = None) -> None:
+        super().__init__(parent)
+        self._session = session
+        self._period_s = period_s
+        self.cancel = threading.Event()
+        self.playing = threading.Event()
+        self.playing.set()
+        self.consumed = threading.Event()
+        self.consumed.set()
+
+    def _wait(self, event: threading.Event) -> bool:
+        """Wait for ``event``; False if cancelled first."""
+        while not event.wait(POLL_S):
+            if self.cancel.is_set():
+                return False
+        return not self.cancel.is_set()
+
+    def run(self) -> None:  # runs in the worker thread
+        try:
+            self._loop()
+        finally:
+            self.done.emit(self)
+
+    def _loop(self) -> None:
+        next_due = time.monotonic()
+        while not self.cancel.is_set():
+            if not self._wait(self.playing) or not self._wait(self.consumed):
+                return
+            delay = next_due - time.monotonic()
+            if delay > 0 and self.cancel.wait(delay):
+                return
+            next_due = max(next_due + self._period_s, time.monotonic())
+            try:
+                update = self._session.read()
+            except SOURCE_ERRORS as exc:
+                self.failed.emit(self, exc)
+                return
+            except Exception as exc:  # a bug in a sensor: stop and say so instead of dying silently
+                traceback.print_exc()
+                self.failed.emit(self, RuntimeError(f"unexpected {type(exc).__name__}: {exc}"))
+                return
+            if self.cancel.is_set():
+                return
+            if update is None:
+                self.exhausted.emit(self)
+                return
+            self.consumed.clear()
+            self.frame_ready.emit(self, update)
+
+
+class FrameWorker(QObject):
+    """Drives a :class:`LiveSession` from a worker thread, with play/pause and clean stop.
+
+    Parameters
+    ----------
+    session:
+        The model; its ``read()`` runs on the worker thread, ``publish()``, ``report_error()``
+        and ``report_finished()`` in the GUI thread.
+    fps:
+        Frame rate to pull at; None = the sensor's ``frame_rate_hz``.
+
+    Signals
+    -------
+    running_changed(bool)
+        The worker started (True) or stopped (False: stopped, failed or source exhausted).
+    """
+
+    running_changed = Signal(bool)
+
+    def __init__(self, session: LiveSession, fps: float | None = None, parent: QObject | None = None) -> None:
+        super().__init__(parent)
+        if fps is not None and not fps > 0:
+            raise ValueError(f"fps must be positive, got {fps}")
+        self.session = session
+        self.fps = fps
+        self._thread: _FrameThread | None = None
+        self._paused = False
+
+    @property
+    def is_running(self) -> bool:
+        return self._thread is not None and self._thread.isRunning()
+
+    @property
+    def is_paused(self) -> bool:
+        return self._paused
+
+    def period_s(self) -> float:
+        """Seconds between frames: 1 / fps, or 1 / the sensor's rate (30 Hz if it reports none)."""
+        rate = self.fps or self.session.frame_rate_hz or 30.0
+        return 1.0 / rate
+
+    def start(self) -> None:
+        """Start reading (no-op if running or the session has no sensor)."""
+        if self.is_running or self.session.sensor is None:
+            return
+        thread = _FrameThread(self.session, self.period_s())
+        if self._paused:
+            thread.playing.clear()
+        thread.frame_ready.connect(self._on_frame_ready)
+        thread.failed.connect(self._on_failed)
+        thread.exhausted.connect(self._on_exhausted)
+        thread.done.connect(self._on_thread_done)
+        self._thread = thread
+        thread.start()
+        self.running_changed.emit(True)
+
+    def stop(self, timeout_s: float = STOP_TIMEOUT_S) -> bool:
+        """Ask the thread to stop and wait for it; True if no thread is left running."""
+        thread = self._thread
+        if thread is None:
+            return True
+        thread.cancel.set()
+        stopped = thread.wait(int(timeout_s * 1000))
+        if stopped:
+            self._thread = None
+            self.running_changed.emit(False)
+        return stopped
+
+    def pause(self) -> None:
+        self._paused = True
+        if self._thread is not None:
+            self._thread.playing.clear()
+
+    def resume(self) -> None:
+        self._paused = False
+        self.session.rate.reset()
+        if self._thread is not None:
+            self._thread.playing.set()
+
+    # -- GUI-thread slots (queued from the worker thread) ---------------------------------
+    def _current(self, thread: _FrameThread) -> bool:
+        """True if ``thread`` is the live thread (not one already stopped, whose events are stale)."""
+        return thread is self._thread and not thread.cancel.is_set()
+
+    @Slot(object, object)
+    def _on_frame_ready(self, thread: _FrameThread, update: FrameUpdate) -> None:
+        if not self._current(thread):
+            return
+        try:
+            self.session.publish(update)
+        finally:
+            thread.consumed.set()
+
+    @Slot(object, object)
+    def _on_failed(self, thread: _FrameThread, exc: BaseException) -> None:
+        if self._current(thread):
+            self.session.report_error(exc)
+
+    @Slot(object)
+    def _on_exhausted(self, thread: _FrameThread) -> None:
+        if self._current(thread):
+            self.session.report_finished()
+
+    @Slot(object)
+    def _on_thread_done(self, thread: _FrameThread) -> None:
+        if self._current(thread):
+            # ended by itself (error or end of source). ``done`` is emitted as run() returns:
+            # wait for it to return before dropping the last reference to the QThread.
+            thread.wait()
+            self._thread = None
+            self.running_changed.emit(False)
+
+
+class _CallThread(QThread):
+    """Calls ``fn()`` once in ``run()`` and reports the result or the error, tagged with itself."""
+
+    succeeded = Signal(object, object)
+    raised = Signal(object, object)
+
+    def __init__(self, fn: Callable[[], Any], parent: QObject | None = None) -> None:
+        super().__init__(parent)
+        self._fn = fn
+
+    def run(self) -> None:  # runs in the worker thread
+        try:
+            result = self._fn()
+        except SOURCE_ERRORS as exc:
+            self.raised.emit(self, exc)
+        except Exception as exc:  # a bug: report it rather than leave the window waiting
+            traceback.print_exc()
+            self.raised.emit(self, RuntimeError(f"unexpected {type(exc).__name__}: {exc}"))
+        else:
+            self.succeeded.emit(self, result)
+
+
+class SourceOpener(QObject):
+    """Opens a source (a slow simulator set-up, seconds) off the GUI thread.
+
+    Parameters
+    ----------
+    factory:
+        Returns a :class:`~thermoteach_app.ui.sources.SourceSpec`; may raise a
+        ``ThermoTeachError`` (or another of :data:`SOURCE_ERRORS`).
+
+    Signals
+    -------
+    opened(object)
+        The ``SourceSpec``, in the GUI thread.
+    failed(str)
+        One-line message of the error.
+    """
+
+    opened = Signal(object)
+    failed = Signal(str)
+
+    def __init__(self, factory: Callable[[], SourceSpec], parent: QObject | None = None) -> None:
+        super().__init__(parent)
+        self._factory = factory
+        self._thread: _CallThread | None = None
+        self._cancelled = False
+
+    @property
+    def is_running(self) -> bool:
+        return self._thread is not None and self._thread.isRunning()
+
+    def start(self) -> None:
+        if self._thread is not None:
+            raise RuntimeError("SourceOpener.start() called twice")
+        thread = _CallThread(self._factory)
+        thread.succeeded.connect(self._on_succeeded)
+        thread.raised.connect(self._on_raised)
+        self._thread = thread
+        thread.start()
+
+    def cancel(self, timeout_s: float = OPEN_TIMEOUT_S) -> bool:
+        """Drop the result (a sensor opened late is closed) and wait for the thread; True if it ended."""
+        self._cancelled = True
+        thread = self._thread
+        if thread is None:
+            return True
+        if not thread.wait(int(timeout_s * 1000)):
+            return False
+        # a result already queued for the GUI thread is closed by _on_succeeded
+        return True
+
+    @Slot(object, object)
+    def _on_succeeded(self, thread: _CallThread, spec: SourceSpec) -> None:
+        thread.wait()
+        if self._cancelled:
+            spec.sensor.close()
+            return
+        self.opened.emit(spec)
+
+    @Slot(object, object)
+    def _on_raised(self, thread: _CallThread, exc: BaseException) -> None:
+        thread.wait()
+        if not self._cancelled:
+            self.failed.emit(error_message(exc))
