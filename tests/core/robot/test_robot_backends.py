@@ -242,3 +242,18 @@ def test_rtde_move_without_progress_report_finishes_after_the_grace_time(good_pa
     robot.execute(good_path)
     assert robot.state().status == "done"
     assert fake.polls == 2 * 11  # moveJ and moveL each wait 1 s of 0.1 s polls (11 polls)
+
+
+def test_rtde_long_path_goes_in_parts_that_end_at_rest(good_path):
+    log = []
+    fake = FakeRtde(log)
+    robot = URRtdeRobot(
+        "h", control_factory=fake.control, receive_factory=fake.receive, sleep=lambda s: None, max_moves=10
+    )
+    robot.connect()
+    robot.execute(good_path)
+    parts = [np.array(c[1]) for c in moves(log) if c[0] == "moveL"]
+    assert len(parts) == int(np.ceil((len(good_path) - 1) / 10)) and all(len(p) <= 10 for p in parts)
+    np.testing.assert_allclose(np.vstack(parts)[:, :6], good_path.pose_vectors[1:], atol=1e-12)
+    assert all(p[-1, 8] == 0.0 for p in parts)  # blend 0 where a part ends
+    assert robot.state().status == "done"

@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+from robot_support import T_BASE_SENSOR, plan, stroke_sensor
 
 from thermoteach_app.core.robot.orientation import estimate_normals, tool_rotations
 
@@ -60,3 +61,23 @@ def test_degenerate_travel_along_normal_carries_heading_over():
     assert np.all(r[:, 0, 0] > 0.99)
     with pytest.raises(ValueError, match="roll mode"):
         tool_rotations(nrm, pos, "spin")
+
+
+def test_roll_changes_smoothly_along_a_jittery_stroke():
+    """Contact points with 1 mm estimator jitter: the tool's roll follows the stroke, not the noise."""
+    p, n = stroke_sensor()
+    base = T_BASE_SENSOR.apply(p)
+    rng = np.random.default_rng(5)
+    jitter = base + np.column_stack([rng.normal(0, 0.001, (len(p), 2)), np.zeros(len(p))])
+    path = plan(T_BASE_SENSOR.inverse().apply(jitter), n)
+    assert path.check().ok
+    contact = path.kinds == 1
+    x = path.rotations[contact][:, :, 0]
+    roll = np.unwrap(np.arctan2(x[:, 1], x[:, 0]))
+    # neighbouring waypoints turn the tool by at most the resampling's 0.05 rad
+    assert np.abs(np.diff(roll)).max() <= 0.05 + 1e-6
+    # and the roll's total variation stays close to that of the noise-free stroke's heading
+    t = np.linspace(0, 1, 2001)
+    heading = np.unwrap(np.arctan2(0.02 * 2 * np.pi * np.cos(2 * np.pi * t), 0.15 * np.ones_like(t)))
+    true_tv = np.abs(np.diff(heading)).sum()
+    assert np.abs(np.diff(roll)).sum() < 1.5 * true_tv

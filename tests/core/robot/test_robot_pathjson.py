@@ -96,3 +96,38 @@ def test_waypoint_count_limit(tmp_path, good_path, monkeypatch):
     f = _write(tmp_path, robot_path_to_dict(good_path))
     with pytest.raises(RobotPathFileError, match="at waypoints: .*too long"):
         load_robot_path(f)
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda t: t.replace('"tcp": [0.0', '"tcp": [Infinity', 1), "non-finite number Infinity"),
+        (lambda t: t.replace('"tcp": [0.0', '"tcp": [-Infinity', 1), "non-finite number -Infinity"),
+        (lambda t: t.replace('"tcp": [0.0', '"tcp": [1e400', 1), "too large"),
+        (lambda t: t.replace('"tcp": [0.0', '"tcp": [' + "9" * 400, 1), "too large"),
+        (lambda t: "[" * 100_000 + "]" * 100_000, "nested too deeply"),
+        (lambda t: t.replace('"tcp": [0.0', '"tcp": [true', 1), "at tcp/0: must be of type number"),
+        (lambda t: t.replace('"tcp": [0.0', '"tcp": ["0"', 1), "at tcp/0: must be of type number"),
+        (lambda t: "[1, 2, 3]", "at top level: must be of type object"),
+        (
+            lambda t: t.replace('"waypoints": [', '"waypoints": [7, ', 1),
+            "at waypoints/0: must be of type object",
+        ),
+    ],
+)
+def test_non_finite_huge_and_mistyped_numbers_are_refused(tmp_path, good_path, edit, message):
+    text = json.dumps(robot_path_to_dict(good_path))
+    assert '"tcp": [0.0' in text
+    f = _write(tmp_path, None, edit(text))
+    with pytest.raises(RobotPathFileError) as err:
+        load_robot_path(f)
+    assert str(err.value).startswith(str(f)) and message in str(err.value), str(err.value)[:300]
+
+
+def test_a_waypoint_in_the_middle_of_a_large_file_is_named(tmp_path, good_path):
+    doc = robot_path_to_dict(good_path)
+    doc["waypoints"] = doc["waypoints"] * 300  # thousands of waypoints: the fast path checks them
+    doc["waypoints"][4321] = dict(doc["waypoints"][4321], pose=[0.1] * 5)
+    f = _write(tmp_path, doc)
+    with pytest.raises(RobotPathFileError, match="waypoints/4321/pose: has 5 items"):
+        load_robot_path(f)

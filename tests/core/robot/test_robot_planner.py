@@ -79,3 +79,63 @@ def test_a_stroke_in_the_simulated_cell_is_reachable_for_every_e_series_arm():
         np.testing.assert_allclose(
             path.tool_axes[path.kinds == 1], np.tile([0, 0, -1.0], (np.sum(path.kinds == 1), 1)), atol=1e-6
         )
+
+
+@pytest.mark.parametrize("model", ["ur5e", "ur10e", "ur16e", "ur5", "ur10"])
+def test_straight_line_in_the_simulated_cell_passes_on_a_natural_branch(model):
+    """The paper's 15 cm straight line: dense enough for the joint checks, elbow above the table."""
+    from thermoteach_app.core.robot.kinematics import forward_kinematics_frames
+    from thermoteach_app.core.robot.planner import PlanConfig, plan_robot_path
+    from thermoteach_app.core.sensors.simulated.rig import CellLayout
+
+    layout = CellLayout()
+    t = np.linspace(0, 1, 15)
+    world = np.column_stack([-0.075 + 0.15 * t, np.zeros(15), np.full(15, 0.01)])
+    inv = layout.T_world_sensor.inverse()
+    nrm = inv.apply_vectors(np.tile([0, 0, 1.0], (15, 1)))
+    path = plan_robot_path(inv.apply(world), nrm, layout.T_base_sensor, model, PlanConfig())
+    assert path.check().ok, path.check().summary()
+    contact = path.positions_m[path.kinds == 1]
+    assert np.linalg.norm(np.diff(contact, axis=0), axis=1).max() <= 0.01 + 1e-9
+    # the elbow (origin of link frame 2) is well above the base plane at every waypoint
+    assert forward_kinematics_frames(path.model, path.joints)[:, 2, 2, 3].min() > 0.1
+    # linear joint interpolation between waypoints stays on the Cartesian line within the
+    # chord tolerance (the joint-space step bound is what makes this true)
+    s = np.linspace(0, 1, 21)[1:-1]
+    q = path.joints[:-1, None, :] + s[None, :, None] * np.diff(path.joints, axis=0)[:, None, :]
+    x = forward_kinematics(path.model, q)[..., :3, 3]
+    chord = path.positions_m[:-1, None, :] + s[None, :, None] * np.diff(path.positions_m, axis=0)[:, None, :]
+    assert np.linalg.norm(x - chord, axis=-1).max() < 0.5e-3
+
+
+def test_without_the_step_bound_the_straight_line_fails_the_joint_jump_check():
+    """Why PlanConfig.max_spacing_m exists: the tolerance alone leaves the line as one segment."""
+    from thermoteach_app.core.robot.planner import PlanConfig, plan_robot_path
+    from thermoteach_app.core.sensors.simulated.rig import CellLayout
+
+    layout = CellLayout()
+    t = np.linspace(0, 1, 15)
+    world = np.column_stack([-0.075 + 0.15 * t, np.zeros(15), np.full(15, 0.01)])
+    inv = layout.T_world_sensor.inverse()
+    nrm = inv.apply_vectors(np.tile([0, 0, 1.0], (15, 1)))
+    path = plan_robot_path(
+        inv.apply(world), nrm, layout.T_base_sensor, "ur5e", PlanConfig(max_spacing_m=None)
+    )
+    assert (path.kinds == 1).sum() == 2
+    assert "joint_jump" in {f.check for f in path.check().failures}
+
+
+def test_elbow_below_the_base_plane_is_a_failing_check():
+    from thermoteach_app.core.robot.checks import CheckConfig, check_path
+    from thermoteach_app.core.robot.kinematics import forward_kinematics_frames, get_model
+
+    model = get_model("ur5e")
+    # elbow down below the mounting plane: shoulder lifted 30 degrees below horizontal
+    q = np.array([[0.0, -1.2, 1.5, -1.8, -1.5, 0.0], [0.0, 0.5, -1.5, -0.5, -1.5, 0.0]])
+    elbow_z = forward_kinematics_frames(model, q)[:, 2, 2, 3]
+    assert elbow_z[0] > 0 > elbow_z[1]
+    report = check_path(model, forward_kinematics(model, q), q, config=CheckConfig(max_joint_step_rad=10))
+    assert [(f.index, f.check) for f in report.failures] == [(1, "elbow_below_base")]
+    assert "mm above the base plane" in report.failures[0].detail
+    off = CheckConfig(max_joint_step_rad=10, min_elbow_height_m=None)
+    assert check_path(model, forward_kinematics(model, q), q, config=off).ok

@@ -82,12 +82,30 @@ def test_exported_joints_and_poses_reproduce_the_path(good_path):
 
 @pytest.mark.parametrize(
     "text",
-    ['x():\n  popup("pwned")\nend\nx()\ndef y', "a; halt", "end", "", "1st", "über path", "a" * 500, None],
+    [
+        'x():\n  popup("pwned")\nend\nx()\ndef y',
+        "a; halt",
+        "end",
+        "",
+        "1st",
+        "über path",
+        "a" * 500,
+        None,
+        "stopj",
+        "movel",
+        "p",
+        "a # comment",
+        "\u0661\u0662",
+        "name\r\nend\r\n",
+        "x\u2028popup()",
+        "\tdef",
+    ],
 )
 def test_program_names_cannot_inject(text):
     name = sanitize_program_name(text)
     assert re.fullmatch(r"[A-Za-z][A-Za-z0-9_]{0,43}", name)
-    assert name not in {"end", "def", "halt"}
+    # URScript keywords, and built-ins the exported programs call (a def would shadow them)
+    assert name not in {"end", "def", "halt", "stopj", "movel", "movej", "servoj", "set_tcp", "p"}
 
 
 def test_injection_attempt_stays_inside_the_def_line(good_path):
@@ -122,14 +140,46 @@ def test_long_paths_are_split_and_parts_chain(good_path):
         assert prev_r[-1] == 0.0
 
 
+def _servo_samples(program):
+    lines = program.splitlines()
+    q0 = np.array([float(x) for x in lines[2].split("[")[1].split("]")[0].split(",")])
+    body = [ln for ln in lines if ln.startswith("  servoj(")]
+    return q0, np.array([[float(x) for x in ln.split("[")[1].split("]")[0].split(",")] for ln in body])
+
+
 def test_servoj_streaming_follows_the_trajectory(good_path):
     traj = good_path.trajectory()
-    parts = servoj_programs(good_path, traj, max_lines=200)
-    lines = [ln for p in parts for ln in p.splitlines() if ln.startswith("  servoj(")]
     period = good_path.model.servo_period_s
-    assert abs(len(lines) + len(parts) - (traj.duration_s / period + 1)) <= 2
-    last = np.array([float(x) for x in lines[-1].split("[")[1].split("]")[0].split(",")])
-    np.testing.assert_allclose(last, good_path.joints[-1], atol=1e-6)
+    hold = int(np.ceil(0.1 / period))  # the last sample is held for the lookahead time
+    (single,) = servoj_programs(good_path, traj, max_lines=100_000)
+    q0, q = _servo_samples(single)
+    assert abs(len(q) + 1 - hold - (traj.duration_s / period + 1)) <= 2
+    np.testing.assert_allclose(q0, good_path.joints[0], atol=1e-6)
+    np.testing.assert_allclose(q[-1], good_path.joints[-1], atol=1e-6)
+
+
+def test_servoj_parts_end_at_rest_so_a_program_end_never_stops_a_moving_arm(good_path):
+    traj = good_path.trajectory()
+    period = good_path.model.servo_period_s
+    hold = int(np.ceil(0.1 / period))
+    parts = servoj_programs(good_path, traj, max_lines=600)
+    assert len(parts) >= 3
+    streamed = [_servo_samples(p) for p in parts]
+    assert all(len(q) + 1 <= 600 for _, q in streamed)
+    moving = max(np.abs(np.diff(q, axis=0)).max() / period for _, q in streamed)
+    assert moving > 0.3  # rad/s: the joints really move within the parts
+    for k, (_, q) in enumerate(streamed):
+        moved = q[: len(q) - hold]
+        np.testing.assert_array_equal(q[len(q) - hold :], np.repeat(q[-1:], hold, axis=0))
+        # at rest where the part ends: the last step moves no faster than a * period
+        end_speed = np.abs(moved[-1] - moved[-2]).max() / period
+        assert end_speed < 0.01, (k, end_speed)
+        if k + 1 < len(streamed):
+            np.testing.assert_allclose(streamed[k + 1][0], q[-1], atol=2e-6)  # the next starts there
+    np.testing.assert_allclose(streamed[0][0], good_path.joints[0], atol=1e-6)
+    np.testing.assert_allclose(streamed[-1][1][-1], good_path.joints[-1], atol=1e-6)
+    # the extra rests cost time: the parts together last longer than the unsplit trajectory
+    assert sum(len(q) - hold for _, q in streamed) * period > traj.duration_s
 
 
 def test_move_speeds_respect_the_joint_timing(good_path):
@@ -153,3 +203,27 @@ def test_touch_down_and_lift_off_are_not_blended(good_path):
     # radii[k - 1] is the move into waypoint k
     assert radii[first - 1] == 0.0 and radii[last - 1] == 0.0
     assert radii[first] > 0.0 and radii[first - 2] > 0.0  # inside the approach and contact: blended
+
+
+def test_movep_program_and_servoj_program_are_well_formed(good_path):
+    text = urscript_program(good_path, "proc", move="movep")
+    name, q0, poses, radii = parse(text)  # every line matches the strict grammar of parse()
+    assert name == "proc" and len(poses) == len(good_path) - 1
+    assert all(ln.startswith("  movep(") for ln in text.splitlines()[4:-2])
+    # servoj: def, set_tcp, movej, servoj lines with t= the controller period, stopj, end, call
+    traj = good_path.trajectory()
+    (prog,) = servoj_programs(good_path, traj, "stream", max_lines=100_000)
+    lines = prog.splitlines()
+    assert lines[0] == "def stream():" and lines[-2:] == ["end", "stream()"] and lines[-3] == "  stopj(2.0)"
+    servo = re.compile(
+        rf"^  servoj\(\[({NUM}(?:, {NUM}){{5}})\], t=0\.0020, lookahead_time=0\.100, gain=300\)$"
+    )
+    assert lines[1].startswith("  set_tcp(p[") and lines[2].startswith("  movej([")
+    body = lines[3:-3]
+    assert body and all(servo.match(ln) for ln in body)
+    assert sum(ln == "end" for ln in lines) == 1 and sum(ln.startswith("def ") for ln in lines) == 1
+    # the streamed samples follow the timed trajectory at 2 ms
+    q = np.array([[float(x) for x in servo.match(ln).group(1).split(",")] for ln in body])
+    np.testing.assert_allclose(
+        q, traj.sample(np.minimum(np.arange(1, len(q) + 1) * 0.002, traj.duration_s)), atol=2e-6
+    )

@@ -88,6 +88,10 @@ class RunGuard:
     first_run_speed_scale: float = FIRST_RUN_SPEED_SCALE
     _done: set[bytes] = field(default_factory=set)
 
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.first_run_speed_scale) and 0 < self.first_run_speed_scale <= 1):
+            raise ValueError(f"first-run speed scale must lie in (0, 1], got {self.first_run_speed_scale}")
+
     @staticmethod
     def fingerprint(path: RobotPath) -> bytes:
         return np.round(path.pose_vectors, 6).tobytes() + np.round(path.tcp, 6).tobytes()

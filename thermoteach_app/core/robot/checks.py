@@ -1,7 +1,8 @@
 """Checks a robot path must pass before it is exported for execution or sent to a robot.
 
 Every waypoint: reachable on the path's IK branch, inside the joint limits, away from the
-three UR singularities by a margin, with its TCP inside a workspace box; between consecutive
+three UR singularities by a margin, with its elbow above the base's mounting plane and its
+TCP inside a workspace box; between consecutive
 waypoints: no joint moves more than a bound (a larger step means a branch flip or a jump the
 controller would take at full speed). All checks are vectorized over the waypoints.
 """
@@ -25,6 +26,7 @@ CHECKS = (
     "shoulder_singularity",
     "elbow_singularity",
     "wrist_singularity",
+    "elbow_below_base",
     "workspace",
     "joint_jump",
 )
@@ -54,6 +56,10 @@ class CheckConfig:
     max_joint_step_rad:
         Largest joint change between consecutive waypoints: 0.3 rad (17 degrees). Dense
         resampled paths step far less; more means a jump between IK branches.
+    min_elbow_height_m:
+        Lowest height of the elbow above the base's mounting plane: 0 m. An elbow below it
+        would go through the table the arm stands on; None turns the check off (an arm on a
+        narrow pedestal may reach below its base).
     """
 
     workspace_min_m: tuple[float, float, float] | None = None
@@ -63,6 +69,7 @@ class CheckConfig:
     shoulder_margin_m: float = 0.03
     joint_limit_margin_rad: float = 0.01
     max_joint_step_rad: float = 0.3
+    min_elbow_height_m: float | None = 0.0
 
     def box(self, model: URModel) -> tuple[F64, F64]:
         """The workspace box (min, max) in metres for ``model``."""
@@ -170,6 +177,8 @@ def check_path(
     hi = np.asarray(model.joint_max_rad) - config.joint_limit_margin_rad
     frames = forward_kinematics_frames(model, qs)
     wrist_centre = frames[:, 5, :3, 3]
+    elbow_z = frames[:, 2, 2, 3]
+    min_elbow = -np.inf if config.min_elbow_height_m is None else config.min_elbow_height_m
     shoulder = np.hypot(wrist_centre[:, 0], wrist_centre[:, 1]) - model.d[3]
     box_lo, box_hi = config.box(model)
     pos = np.where(finite_pose[:, None], T[:, :3, 3], 0.0)
@@ -181,6 +190,7 @@ def check_path(
         "shoulder_singularity": reach & (np.abs(shoulder) < config.shoulder_margin_m),
         "elbow_singularity": reach & (np.abs(np.sin(qs[:, 2])) < np.sin(config.elbow_margin_rad)),
         "wrist_singularity": reach & (np.abs(np.sin(qs[:, 4])) < np.sin(config.wrist_margin_rad)),
+        "elbow_below_base": reach & (elbow_z < min_elbow),
         "workspace": finite_pose & np.any((pos < box_lo) | (pos > box_hi), axis=1),
     }
     jump = np.zeros(n, dtype=bool)
@@ -205,6 +215,8 @@ def check_path(
             return f"elbow q3 = {qs[i, 2]:.3f} rad (arm nearly stretched)"
         if check == "wrist_singularity":
             return f"wrist 2 q5 = {qs[i, 4]:.3f} rad (wrists 1 and 3 nearly aligned)"
+        if check == "elbow_below_base":
+            return f"elbow {elbow_z[i] * 1e3:.0f} mm above the base plane (least {min_elbow * 1e3:.0f} mm)"
         if check == "workspace":
             return f"TCP at {np.round(pos[i], 4).tolist()} m outside box {box_lo.tolist()}..{box_hi.tolist()}"
         return f"a joint moves {step[i]:.3f} rad from waypoint {i - 1} (limit {config.max_joint_step_rad})"

@@ -182,17 +182,25 @@ class Smooth:
 
 @dataclass(frozen=True)
 class Resample:
-    """Resample the contact waypoints by chord tolerance or fixed spacing (approach/retreat kept)."""
+    """Resample the contact waypoints by chord tolerance or fixed spacing (approach/retreat kept).
+
+    ``max_spacing_m`` bounds the step with the tolerance, as in the planner (10 mm).
+    """
 
     chord_tolerance_m: float | None = 0.5e-3
     spacing_m: float | None = None
+    max_spacing_m: float | None = 0.01
     description: str = "resample"
 
     def apply(self, path: RobotPath) -> RobotPath:
         a, b = _contact_span(path)
         try:
             pos, rot = resample(
-                path.positions_m[a:b], path.rotations[a:b], self.chord_tolerance_m, self.spacing_m
+                path.positions_m[a:b],
+                path.rotations[a:b],
+                self.chord_tolerance_m,
+                self.spacing_m,
+                max_spacing_m=self.max_spacing_m,
             )
         except ValueError as exc:
             raise PathEditError(str(exc)) from None

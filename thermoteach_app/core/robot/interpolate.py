@@ -132,6 +132,7 @@ def resample(
     spacing_m: float | None = None,
     curve: Literal["spline", "linear"] = "spline",
     angle_tolerance_rad: float = 0.05,
+    max_spacing_m: float | None = None,
 ) -> tuple[F64, F64]:
     """Resample a path by a chord tolerance or a fixed spacing; end points are kept.
 
@@ -152,6 +153,12 @@ def resample(
         output waypoints: 0.05 rad (3 degrees). On a curved part the tool turns while the
         position is nearly straight; without it a few long chords would each turn the wrist
         by many degrees in one linear move.
+    max_spacing_m:
+        With the chord tolerance, also the largest arc-length step between neighbouring output
+        waypoints (an interval longer than this is split evenly); None: no bound. A straight
+        stroke needs only its two end points by the tolerance, but the joints of a UR move
+        along a curve between them, so the planner bounds the step (see
+        :class:`~thermoteach_app.core.robot.planner.PlanConfig`).
 
     Returns
     -------
@@ -192,7 +199,24 @@ def resample(
         step = max(chord_tolerance_m / 5.0, total / 200_000)
         t = np.union1d(np.linspace(0.0, total, int(np.ceil(total / step)) + 1), s)
         t = t[_douglas_peucker(at(t), chord_tolerance_m, slerp(t).as_matrix(), angle_tolerance_rad)]
+        if max_spacing_m is not None:
+            if not max_spacing_m > 0:
+                raise ValueError(f"max_spacing_m must be positive, got {max_spacing_m}")
+            t = _subdivide(t, max_spacing_m)
     return at(t), slerp(t).as_matrix()
+
+
+def _subdivide(t: F64, max_step: float) -> F64:
+    """(M,) increasing parameters with every interval longer than ``max_step`` split evenly."""
+    gap = np.diff(t)
+    parts = np.maximum(np.ceil(gap / max_step - 1e-9).astype(np.int64), 1)
+    if np.all(parts == 1):
+        return t
+    # sample j of interval i sits at t[i] + j * gap[i] / parts[i], j = 0..parts[i]-1
+    start = np.repeat(t[:-1], parts)
+    step = np.repeat(gap / parts, parts)
+    j = np.arange(parts.sum()) - np.repeat(np.cumsum(parts) - parts, parts)
+    return np.concatenate([start + j * step, t[-1:]])
 
 
 def approach_retreat(

@@ -256,6 +256,29 @@ def wrap_near(q: ArrayLike, reference: ArrayLike) -> F64:
     return q + _TWO_PI * np.round((ref - q) / _TWO_PI)
 
 
+#: Weights of the joints in the distance of a branch to the seed: the shoulder, upper arm and
+#: elbow set the arm's posture; the wrists follow the tool orientation, and wrist 3 only rolls
+#: the tool, so a seed's wrist 3 says little about which posture the user meant.
+_SEED_WEIGHTS = np.array([1.0, 1.0, 1.0, 0.5, 0.5, 0.25])
+
+
+def _choose_branch(model: URModel, sols: F64, valid: NDArray[np.bool_], seed: F64) -> int:
+    """The IK branch of a path: elbow above the base plane, most waypoints reached, nearest the seed.
+
+    Ranked at the first reachable waypoint by (1) the elbow on the free side of the base
+    mounting plane (z > 0: an elbow below it goes through the table the arm stands on), (2)
+    the number of path waypoints the branch reaches, (3) the weighted distance of its joints
+    (each wrapped to within pi of the seed) to the seed.
+    """
+    first = int(np.argmax(valid.any(axis=1)))
+    ok = valid[first]
+    cand = wrap_near(np.where(ok[:, None], sols[first], 0.0), seed)
+    dist = np.sqrt(np.sum(_SEED_WEIGHTS * (cand - seed) ** 2, axis=1))
+    elbow_z = forward_kinematics_frames(model, cand)[:, 2, 2, 3]
+    order = np.lexsort((dist, -valid.sum(axis=0), elbow_z < 0.0, ~ok))
+    return int(order[0])
+
+
 def solve_path_ik(
     model: URModel,
     T_base_flange: ArrayLike,  # noqa: N803
@@ -271,10 +294,10 @@ def solve_path_ik(
     T_base_flange:
         (N, 4, 4) flange poses in the base frame.
     q_seed:
-        (6,) joint angles (rad) the robot starts near; picks the branch and the multiple of
-        2 pi of each joint at the first reachable waypoint.
+        (6,) joint angles (rad) the robot starts near; picks the multiple of 2 pi of each joint
+        at the first reachable waypoint, and helps pick the branch (see :func:`_choose_branch`).
     branch:
-        Force this IK branch (0..7) instead of the one nearest the seed.
+        Force this IK branch (0..7) instead of choosing one.
 
     Returns
     -------
@@ -292,10 +315,7 @@ def solve_path_ik(
     if branch is None:
         if not any_valid.any():
             return np.full((n, 6), np.nan), np.zeros(n, dtype=bool), -1
-        first = int(np.argmax(any_valid))
-        cand = wrap_near(sols[first], seed)
-        dist = np.where(valid[first], np.max(np.abs(cand - seed), axis=1), np.inf)
-        branch = int(np.argmin(dist))
+        branch = _choose_branch(model, sols, valid, seed)
     q = sols[:, branch, :].copy()
     reachable = valid[:, branch].copy()
     if not reachable.any():

@@ -117,6 +117,20 @@ class RobotPath:
         """(N, 3) tool z axes (into the surface); the surface normal is their negative."""
         return self.rotations[:, :, 2]
 
+    @property
+    def rest_indices(self) -> NDArray[np.int64]:
+        """Waypoints where the tool comes to rest: the ends, touch-down and lift-off.
+
+        These are the first and last contact waypoints next to an approach or retreat (and
+        the path's ends); the exported moves have blend radius 0 there, so the controller
+        stops on them, and the timing stops there too.
+        """
+        k, idx = self.kinds, np.arange(len(self))
+        change = np.zeros(len(self), dtype=bool)
+        change[:-1] |= k[:-1] != k[1:]
+        change[1:] |= k[1:] != k[:-1]
+        return np.flatnonzero((change & (k == CONTACT)) | (idx == 0) | (idx == len(self) - 1))
+
     def check(self, config: CheckConfig = DEFAULT_CHECKS) -> CheckReport:
         """Run :func:`~thermoteach_app.core.robot.checks.check_path` on this path."""
         return check_path(self.model, self.poses, self.joints, self.reachable, config)
@@ -126,7 +140,9 @@ class RobotPath:
         if not self.reachable.all():
             i = int(np.argmin(self.reachable))
             raise ValueError(f"waypoint {i} is unreachable; cannot time the path")
-        return time_parameterize(self.joints, self.positions_m, limits, self.model.max_joint_speed_rad_s)
+        return time_parameterize(
+            self.joints, self.positions_m, limits, self.model.max_joint_speed_rad_s, self.rest_indices
+        )
 
     def with_waypoints(
         self, positions_m: ArrayLike, rotations: ArrayLike, kinds: ArrayLike, keep_branch: bool = True

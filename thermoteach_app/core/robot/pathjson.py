@@ -1,6 +1,6 @@
 """The robot path JSON format ``thermoteach.robot_path`` (version 1), documented in docs/path-format.md.
 
-Import is strict: the file must parse without NaN/Infinity, validate against :data:`SCHEMA`
+Import is strict: the file must parse without NaN/Infinity (nor numbers beyond a float), validate against :data:`SCHEMA`
 (types, required fields, sizes), and each waypoint's joints must reach its pose by forward
 kinematics. Any problem raises :class:`RobotPathFileError` naming the file and the field.
 """
@@ -141,9 +141,24 @@ def _reject_constant(name: str) -> float:
     raise ValueError(f"non-finite number {name} (JSON allows only finite numbers)")
 
 
-def _describe(err: Any) -> str:
+def _bounded_int(text: str) -> int:
+    """A JSON integer; one with more digits than any float holds is refused."""
+    if len(text.lstrip("-")) > 300:
+        raise ValueError(f"integer {text[:40]}... has {len(text)} digits (too large)")
+    return int(text)
+
+
+def _finite_float(text: str) -> float:
+    """A JSON number as float; one too large for a float (``1e400`` reads as inf) is refused."""
+    value = float(text)
+    if not np.isfinite(value):
+        raise ValueError(f"number {text[:40]} is too large (JSON numbers must be finite floats)")
+    return value
+
+
+def _describe(err: Any, prefix: tuple[Any, ...] = ()) -> str:
     """A short message for a jsonschema error (its own message repeats the whole instance)."""
-    where = "/".join(str(p) for p in err.absolute_path) or "top level"
+    where = "/".join(str(p) for p in (*prefix, *err.absolute_path)) or "top level"
     inst, kind, value = err.instance, err.validator, err.validator_value
     if kind == "type":
         what = f"must be of type {value}, got {type(inst).__name__}"
@@ -166,26 +181,25 @@ def _vec6_ok(v: Any) -> bool:
     return type(v) is list and len(v) == 6 and all(type(x) in _NUMBER for x in v)
 
 
-def _waypoints_fast_ok(wps: list[Any]) -> bool:
-    """True if every waypoint matches the schema (a fast path for large files)."""
-    allowed = {"pose", "joints", "kind", "time_s"}
-    for w in wps:
-        if type(w) is not dict or not ({"pose", "joints", "kind"} <= w.keys() <= allowed):
-            return False
-        if not (_vec6_ok(w["pose"]) and _vec6_ok(w["joints"]) and w["kind"] in KIND_NAMES):
-            return False
-        t = w.get("time_s", 0.0)
-        if type(t) not in _NUMBER or t < 0:
-            return False
-    return True
+def _waypoint_ok(w: Any) -> bool:
+    """True if one waypoint matches the schema (a fast equivalent of its validation)."""
+    if type(w) is not dict or not ({"pose", "joints", "kind"} <= w.keys() <= _WAYPOINT_KEYS):
+        return False
+    if not (_vec6_ok(w["pose"]) and _vec6_ok(w["joints"]) and w["kind"] in KIND_NAMES):
+        return False
+    t = w.get("time_s", 0.0)
+    return type(t) in _NUMBER and t >= 0
+
+
+_WAYPOINT_KEYS = {"pose", "joints", "kind", "time_s"}
 
 
 def robot_path_from_dict(d: Any, file: str | Path = "<memory>") -> RobotPath:
     """Validate a parsed document and build the :class:`RobotPath` (raises RobotPathFileError).
 
     The document is validated against :data:`SCHEMA` with its first waypoint; the others are
-    checked by a fast equivalent test, and the full schema validation runs only to name the
-    problem when that test fails.
+    checked by a fast equivalent test, and the schema validates only the first waypoint that
+    fails it, to name the problem.
     """
     import jsonschema
 
@@ -199,10 +213,16 @@ def robot_path_from_dict(d: Any, file: str | Path = "<memory>") -> RobotPath:
         )
     light = dict(d, waypoints=wps[:1]) if isinstance(wps, list) else d
     err = jsonschema.exceptions.best_match(validator.iter_errors(light))
-    if err is None and not _waypoints_fast_ok(wps):
-        err = jsonschema.exceptions.best_match(validator.iter_errors(d))
     if err is not None:
         raise RobotPathFileError(file, _describe(err))
+    # Full schema validation costs about 0.25 ms a waypoint (minutes for a large file): find the
+    # first bad waypoint by the fast test and let the schema describe only that one.
+    bad = next((i for i, w in enumerate(wps) if not _waypoint_ok(w)), None)
+    if bad is not None:
+        item = jsonschema.Draft202012Validator(SCHEMA["properties"]["waypoints"]["items"])
+        err = jsonschema.exceptions.best_match(item.iter_errors(wps[bad]))
+        if err is not None:
+            raise RobotPathFileError(file, _describe(err, ("waypoints", bad)))
     wps = d["waypoints"]
     poses = np.array([w["pose"] for w in wps], dtype=np.float64)
     joints = np.array([w["joints"] for w in wps], dtype=np.float64)
@@ -246,9 +266,16 @@ def load_robot_path(file: str | Path) -> RobotPath:
     if size > MAX_FILE_BYTES:
         raise RobotPathFileError(file, f"{size} bytes is more than the limit of {MAX_FILE_BYTES}")
     try:
-        d = json.loads(file.read_text(encoding="utf-8"), parse_constant=_reject_constant)
+        d = json.loads(
+            file.read_text(encoding="utf-8"),
+            parse_constant=_reject_constant,
+            parse_float=_finite_float,
+            parse_int=_bounded_int,
+        )
     except json.JSONDecodeError as exc:
         raise RobotPathFileError(file, f"not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    except RecursionError:
+        raise RobotPathFileError(file, "JSON nested too deeply") from None
     except (ValueError, OSError, UnicodeDecodeError) as exc:
         raise RobotPathFileError(file, str(exc)) from None
     return robot_path_from_dict(d, file)

@@ -45,6 +45,13 @@ class PlanConfig:
         0.5 mm, see :func:`~thermoteach_app.core.robot.interpolate.resample`.
     spacing_m:
         Fixed resampling spacing instead of the tolerance (None: use the tolerance).
+    max_spacing_m:
+        With the tolerance, the longest step between waypoints: 10 mm. The tolerance alone
+        leaves a straight 15 cm stroke as one segment, across which a UR5e's joints turn
+        about 0.3 rad along a curve, not a line: the joint-space timing and playback then
+        leave the straight line and the joint-jump check fails. At 10 mm a joint turns about
+        0.02 rad per step and linear joint interpolation stays within about 0.05 mm of the
+        Cartesian segment.
     curve:
         ``"spline"`` or ``"linear"`` underlying curve.
     approach_m:
@@ -60,6 +67,7 @@ class PlanConfig:
     reference_x: tuple[float, float, float] = (1.0, 0.0, 0.0)
     chord_tolerance_m: float = 0.5e-3
     spacing_m: float | None = None
+    max_spacing_m: float | None = 0.01
     curve: Literal["spline", "linear"] = "spline"
     approach_m: float = 0.02
     tcp: tuple[float, float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -110,7 +118,9 @@ def plan_robot_path(
         nrm = smooth_series(nrm, config.smoothing_window)
     nrm = nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
     rot = tool_rotations(nrm, p, config.roll_mode, config.reference_x)
-    p, rot = resample(p, rot, config.chord_tolerance_m, config.spacing_m, config.curve)
+    p, rot = resample(
+        p, rot, config.chord_tolerance_m, config.spacing_m, config.curve, max_spacing_m=config.max_spacing_m
+    )
     p, rot, kinds = approach_retreat(p, rot, config.approach_m)
     src = {"T_base_sensor": T_base_sensor.to_dict()}
     src.update(source or {})

@@ -31,6 +31,12 @@ class SimulatedUR:
         State updates per simulated second: 50 Hz is smooth in a 3D view.
     on_state:
         Called with each :class:`RobotState` (from the thread that runs ``execute``).
+    check_config:
+        Thresholds of the checks every path must pass before it plays.
+    first_run_speed_scale:
+        Cap of the speed scale on the first run of each path (0.25, see
+        :data:`~thermoteach_app.core.robot.base.FIRST_RUN_SPEED_SCALE`); 1 lifts the cap for a
+        caller that already chose a reduced speed itself (the CLI's ``--speed-scale``).
     clock, sleep:
         Injected time functions (for tests).
     """
@@ -43,6 +49,7 @@ class SimulatedUR:
         rate_hz: float = 50.0,
         on_state: StateCallback | None = None,
         check_config: CheckConfig = DEFAULT_CHECKS,
+        first_run_speed_scale: float = FIRST_RUN_SPEED_SCALE,
         clock: Callable[[], float] = time.monotonic,
         sleep: Callable[[float], None] = time.sleep,
     ) -> None:
@@ -53,7 +60,7 @@ class SimulatedUR:
         self.time_scale = time_scale
         self.rate_hz = rate_hz
         self.on_state = on_state
-        self._guard = RunGuard(check_config)
+        self._guard = RunGuard(check_config, first_run_speed_scale)
         self._clock, self._sleep = clock, sleep
         self._stop = threading.Event()
         q0 = np.array(DEFAULT_SEED)

@@ -81,21 +81,52 @@ class JointTrajectory:
         (N, 6) joint velocities at the waypoints (mean of the two segments' at corners).
     path_speed:
         (N,) joint-space speed ``sdot`` (rad/s) at the waypoints.
+    segment_profile:
+        (N-1, 3) trapezoidal speed profile of each segment in joint-space arc length: entry
+        speed ``sdot`` (rad/s), peak speed (rad/s) and acceleration (rad/s^2); None: the
+        joints move at constant speed within each segment.
     """
 
     times_s: F64
     joints_rad: F64
     joint_velocities_rad_s: F64
     path_speed: F64
+    segment_profile: F64 | None = None
 
     @property
     def duration_s(self) -> float:
         return float(self.times_s[-1])
 
     def sample(self, t: ArrayLike) -> F64:
-        """Joint angles (M, 6) at times ``t`` (M,) s, linear between waypoints, clamped at the ends."""
+        """Joint angles (M, 6) at times ``t`` (M,) s, clamped at the ends.
+
+        Along each segment the joints move on the straight joint-space line between its
+        waypoints, with the segment's trapezoidal speed profile (accelerate, cruise,
+        decelerate), so the playback starts and ends at rest and never exceeds the limits the
+        profile was computed under within a segment.
+        """
         t = np.atleast_1d(np.asarray(t, dtype=np.float64))
-        return np.stack([np.interp(t, self.times_s, self.joints_rad[:, j]) for j in range(6)], axis=1)
+        n = self.times_s.shape[0]
+        if self.segment_profile is None or n < 2:
+            return np.stack([np.interp(t, self.times_s, self.joints_rad[:, j]) for j in range(6)], axis=1)
+        tc = np.clip(t, self.times_s[0], self.times_s[-1])
+        k = np.clip(np.searchsorted(self.times_s, tc, side="right") - 1, 0, n - 2)
+        dq = self.joints_rad[k + 1] - self.joints_rad[k]
+        ds = np.linalg.norm(dq, axis=1)
+        v0, peak, a = self.segment_profile[k].T
+        dt = self.times_s[k + 1] - self.times_s[k]
+        t1 = np.maximum(peak - v0, 0.0) / a
+        v1 = self.path_speed[k + 1]
+        t3 = np.maximum(peak - v1, 0.0) / a
+        t2 = np.maximum(dt - t1 - t3, 0.0)
+        tau = tc - self.times_s[k]
+        ta = np.minimum(tau, t1)
+        tb = np.clip(tau - t1, 0.0, t2)
+        td = np.clip(tau - t1 - t2, 0.0, t3)
+        s = v0 * ta + 0.5 * a * ta**2 + peak * tb + peak * td - 0.5 * a * td**2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            frac = np.where(ds > 0, np.clip(s / ds, 0.0, 1.0), 1.0)
+        return self.joints_rad[k] + frac[:, None] * dq
 
 
 def _running_cap(cap2: F64, gain: F64) -> F64:
@@ -109,6 +140,7 @@ def time_parameterize(
     tcp_positions_m: ArrayLike,
     limits: RobotLimits = DEFAULT_LIMITS,
     max_joint_speed_rad_s: ArrayLike | None = None,
+    rest_at: ArrayLike | None = None,
 ) -> JointTrajectory:
     """Time a joint path under :class:`RobotLimits`.
 
@@ -122,6 +154,9 @@ def time_parameterize(
         The limits.
     max_joint_speed_rad_s:
         (6,) the arm's own joint speed limits; the lower of these and ``limits`` applies.
+    rest_at:
+        Indices of waypoints where the motion comes to rest besides the first and the last
+        (where the exported script has blend radius 0: the touch-down and lift-off points).
 
     Returns
     -------
@@ -156,8 +191,10 @@ def time_parameterize(
         ds_mid = 0.5 * (ds[:-1] + ds[1:])
         corner_v2 = np.min(aj * ds_mid[:, None] / du, axis=1)
     cap2 = np.empty(n)
-    cap2[0] = cap2[-1] = 0.0
     cap2[1:-1] = np.minimum(np.minimum(seg_v[:-1], seg_v[1:]) ** 2, corner_v2)
+    cap2[0] = cap2[-1] = 0.0
+    if rest_at is not None:
+        cap2[np.asarray(rest_at, dtype=np.int64)] = 0.0
     gain = 2.0 * seg_a * ds
     v2 = _running_cap(cap2, gain)
     v2 = np.minimum(v2, _running_cap(v2[::-1], gain[::-1])[::-1])
@@ -176,4 +213,7 @@ def time_parameterize(
     seg_qd_end = u * v1[:, None]
     qd = np.zeros_like(q)
     qd[1:-1] = 0.5 * (seg_qd_end[:-1] + seg_qd[1:])
-    return JointTrajectory(times, q.copy(), qd, v)
+    # a zero-length segment takes no time; any finite acceleration describes it
+    a_prof = np.where(tiny | ~np.isfinite(a), 1.0, a)
+    profile = np.column_stack([v0, peak, np.broadcast_to(a_prof, v0.shape)])
+    return JointTrajectory(times, q.copy(), qd, v, profile)

@@ -20,7 +20,7 @@ from thermoteach_app.core.robot.checks import DEFAULT_CHECKS, CheckConfig
 from thermoteach_app.core.robot.errors import ProtectiveStopError, RobotConnectionError, RobotError
 from thermoteach_app.core.robot.path import RobotPath
 from thermoteach_app.core.robot.timing import DEFAULT_LIMITS, RobotLimits
-from thermoteach_app.core.robot.urscript import blend_radii, move_speeds
+from thermoteach_app.core.robot.urscript import MAX_MOVES_PER_PROGRAM, blend_radii, move_speeds
 
 Factory = Callable[[str], Any]
 
@@ -34,6 +34,11 @@ class URRtdeRobot:
         Controller IP address or host name.
     limits:
         Planned motion limits; a run scales speeds by its speed scale, accelerations by its square.
+    check_config:
+        Thresholds of the checks every path must pass before anything moves.
+    first_run_speed_scale:
+        Cap of the speed scale on the first run of each path (0.25); 1 lifts the cap for a
+        caller that already chose a reduced speed itself (the CLI's ``--speed-scale``).
     blend_max_m:
         Largest blend radius of the moveL path (see :func:`~thermoteach_app.core.robot.urscript.blend_radii`).
     stop_decel_m_s2, stop_decel_rad_s2:
@@ -47,6 +52,9 @@ class URRtdeRobot:
         A move counts as finished when the controller reports no running asynchronous
         operation after having reported one; if it never does within 1 s (a move shorter than
         the first poll), it counts as finished then.
+    max_moves:
+        Waypoints per ``moveL`` call (1000, as a URScript program part: ur_rtde sends each path
+        to the controller as a script); the arm comes to rest between parts.
     """
 
     def __init__(
@@ -54,6 +62,7 @@ class URRtdeRobot:
         host: str,
         limits: RobotLimits = DEFAULT_LIMITS,
         check_config: CheckConfig = DEFAULT_CHECKS,
+        first_run_speed_scale: float = FIRST_RUN_SPEED_SCALE,
         blend_max_m: float = 0.002,
         stop_decel_m_s2: float = 2.0,
         stop_decel_rad_s2: float = 3.0,
@@ -62,6 +71,7 @@ class URRtdeRobot:
         poll_s: float = 0.01,
         sleep: Callable[[float], None] = time.sleep,
         start_grace_s: float = 1.0,
+        max_moves: int = MAX_MOVES_PER_PROGRAM,
     ) -> None:
         self.host = host
         self.limits = limits
@@ -69,9 +79,10 @@ class URRtdeRobot:
         self.stop_decel_m_s2 = stop_decel_m_s2
         self.stop_decel_rad_s2 = stop_decel_rad_s2
         self._factories = (control_factory, receive_factory)
-        self._guard = RunGuard(check_config)
+        self._guard = RunGuard(check_config, first_run_speed_scale)
         self._poll_s, self._sleep = poll_s, sleep
         self.start_grace_s = start_grace_s
+        self.max_moves = max_moves
         self._ctl: Any = None
         self._rx: Any = None
         self._stop = threading.Event()
@@ -187,7 +198,14 @@ class URRtdeRobot:
             [*(float(v) for v in poses[k]), float(speeds[k]), lim.tcp_accel_m_s2, float(radii[k])]
             for k in range(1, len(path))
         ]
-        if moves and not self._wait(self._ctl.moveL(moves, True), "moveL along the path"):
-            return
+        # ur_rtde turns a moveL path into one script on the controller: long paths go in parts
+        # of at most max_moves, each ending at rest (blend 0) where the next one starts
+        step = max(int(self.max_moves), 1)
+        parts = [moves[i : i + step] for i in range(0, len(moves), step)]
+        for i, part in enumerate(parts):
+            part[-1][8] = 0.0
+            what = "moveL along the path" if len(parts) == 1 else f"moveL along part {i + 1} of {len(parts)}"
+            if not self._wait(self._ctl.moveL(part, True), what):
+                return
         self._status = "done"
         self._guard.completed(path)

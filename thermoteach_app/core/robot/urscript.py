@@ -21,16 +21,23 @@ from numpy.typing import NDArray
 from thermoteach_app.core.robot.checks import DEFAULT_CHECKS, CheckConfig
 from thermoteach_app.core.robot.errors import PathCheckError
 from thermoteach_app.core.robot.path import CONTACT, RobotPath
-from thermoteach_app.core.robot.timing import DEFAULT_LIMITS, JointTrajectory, RobotLimits
+from thermoteach_app.core.robot.timing import DEFAULT_LIMITS, JointTrajectory, RobotLimits, time_parameterize
 
 F64 = NDArray[np.float64]
 
 DEFAULT_NAME = "thermoteach_path"
-#: URScript words a program name must not be.
+#: URScript words a program name must not be: keywords, and built-ins that the exported
+#: programs call or that a program commonly uses (a ``def stopj():`` would shadow the
+#: controller's own ``stopj`` that the servoj variant ends with).
 _RESERVED = {
     "def", "end", "if", "elif", "else", "while", "for", "return", "thread", "run", "kill", "join",
     "global", "local", "sec", "halt", "break", "continue", "and", "or", "not", "xor", "True",
-    "False", "textmsg", "popup", "movej", "movel", "movep", "servoj", "sleep", "sync", "set_tcp",
+    "False", "textmsg", "popup", "movej", "movel", "movep", "movec", "servoj", "servoc", "speedj",
+    "speedl", "stopj", "stopl", "sleep", "sync", "set_tcp", "set_payload", "get_actual_tcp_pose",
+    "get_actual_joint_positions", "get_inverse_kin", "get_forward_kin", "pose_trans", "pose_inv",
+    "pose_add", "pose_sub", "pose_dist", "force_mode", "end_force_mode", "socket_open",
+    "socket_close", "socket_send_string", "set_digital_out", "set_standard_digital_out",
+    "set_tool_digital_out", "powerdown", "protective_stop", "p", "pi",
 }  # fmt: skip
 #: A controller compiles a script before it runs it; programs much longer than a few thousand
 #: lines take seconds to compile or are refused, so long paths are split at this many moves.
@@ -176,9 +183,58 @@ def urscript_program(path: RobotPath, name: str | None = DEFAULT_NAME, **kwargs)
     return urscript_programs(path, name, max_moves=max(len(path), 1), **kwargs)[0]
 
 
+def _servoj_parts(
+    path: RobotPath, trajectory: JointTrajectory, limits: RobotLimits, max_samples: int
+) -> tuple[JointTrajectory, list[tuple[float, float]]]:
+    """Split a trajectory into parts of at most ``max_samples`` servo periods, each ending at rest.
+
+    A program that ends stops the arm, and a stop while the joints still move overshoots the
+    path; so parts end only where the trajectory is at rest. Touch-down, lift-off and the ends
+    are such points already; where they lie too far apart, the trajectory is retimed with rests
+    at more waypoints, spaced at most 0.8 of a part's duration.
+
+    Returns the (possibly retimed) trajectory and the (start, end) time of each part.
+    """
+    dt = path.model.servo_period_s
+    budget = (max_samples - 1) * dt
+    rests = set(path.rest_indices.tolist())
+    traj = trajectory
+    for _ in range(30):
+        times = traj.times_s
+        seg = np.diff(times)
+        if seg.size and seg.max() > budget:
+            k = int(np.argmax(seg))
+            raise ValueError(
+                f"segment {k}..{k + 1} takes {seg[k]:.2f} s, longer than one servoj program part "
+                f"({budget:.2f} s); resample the path more densely"
+            )
+        stops = sorted(rests)
+        t_stops = times[stops]
+        parts: list[tuple[float, float]] = []
+        start, too_long = 0, []
+        while start < len(stops) - 1:
+            reach = np.flatnonzero(t_stops <= t_stops[start] + budget + 1e-12)
+            end = int(reach[-1])
+            if end == start:  # the next rest is too far: add rests between the two
+                too_long.append((stops[start], stops[start + 1]))
+                end = start + 1
+            parts.append((float(t_stops[start]), float(t_stops[end])))
+            start = end
+        if not too_long:
+            return traj, parts
+        for a, b in too_long:
+            marks = np.arange(times[a], times[b], 0.8 * budget)[1:]
+            rests.update(int(np.searchsorted(times, m)) for m in marks)
+            rests.add(int(np.searchsorted(times, 0.5 * (times[a] + times[b]))))
+        traj = time_parameterize(
+            path.joints, path.positions_m, limits, path.model.max_joint_speed_rad_s, sorted(rests)
+        )
+    raise ValueError("could not split the servoj stream into parts that end at rest")
+
+
 def servoj_programs(
     path: RobotPath,
-    trajectory: JointTrajectory,
+    trajectory: JointTrajectory | None = None,
     name: str | None = DEFAULT_NAME,
     lookahead_time_s: float = 0.1,
     gain: int = 300,
@@ -188,20 +244,33 @@ def servoj_programs(
 ) -> list[str]:
     """Streaming variant for dense paths: the timed joint trajectory as ``servoj`` commands.
 
-    The trajectory is sampled at the controller's period (2 ms e-Series, 8 ms CB3); each
-    ``servoj(q, t=period, lookahead_time, gain)`` blocks for one period, so the robot follows the
-    time parameterization exactly. Programs are split at ``max_lines`` samples and sent one after
-    another (each starts with a ``movej`` to its first sample). ``lookahead_time`` 0.1 s and
-    ``gain`` 300 are UR's defaults (smooth tracking).
+    The trajectory (default: ``path.trajectory(limits)``) is sampled at the controller's period
+    (2 ms e-Series, 8 ms CB3); each ``servoj(q, t=period, lookahead_time, gain)`` blocks for one
+    period, so the robot follows the time parameterization. A program of more than
+    ``max_lines`` samples is split into parts that each end where the trajectory is at rest
+    (see :func:`_servoj_parts`; the trajectory is retimed with ``limits`` and extra rests where
+    needed), sent one after another; each starts with a ``movej`` to its first sample and ends
+    by holding its last sample for the lookahead time, then ``stopj``. ``lookahead_time`` 0.1 s
+    and ``gain`` 300 are UR's defaults (smooth tracking).
     """
     _require_ok(path, check_config)
+    if max_lines < 10:
+        raise ValueError(f"max_lines must be at least 10, got {max_lines}")
     base = sanitize_program_name(name)
     dt = path.model.servo_period_s
-    t = np.arange(0.0, trajectory.duration_s + dt, dt)
-    q = trajectory.sample(np.minimum(t, trajectory.duration_s))
+    traj = trajectory if trajectory is not None else path.trajectory(limits)
+    hold = int(np.ceil(lookahead_time_s / dt))
+    if traj.duration_s / dt + 1 + hold <= max_lines:
+        parts = [(0.0, traj.duration_s)]
+    else:
+        traj, parts = _servoj_parts(path, traj, limits, max_lines - hold)
     programs = []
-    for part, a in enumerate(range(0, len(q), max_lines)):
-        chunk = q[a : a + max_lines]
+    for part, (ta, tb) in enumerate(parts):
+        t = np.append(np.arange(ta, tb, dt), tb)
+        if t.size > 1 and t[-1] - t[-2] < 1e-9:
+            t = t[:-1]
+        chunk = traj.sample(t)
+        chunk = np.vstack([chunk, np.repeat(chunk[-1:], hold, axis=0)])  # settle on the last sample
         pname = base if part == 0 else f"{base}_{part + 1}"
         lines = [
             f"def {pname}():",
