@@ -45,3 +45,19 @@ def test_simulate_refuses_to_overwrite(tmp_path, capsys):
     assert rc == 2
     assert "not empty" in capsys.readouterr().err
     assert (out / "precious.txt").read_text() == "keep me"
+
+
+def test_simulate_calibration_session_then_calibrate_rig(tmp_path, capsys):
+    out = tmp_path / "calib"
+    rc = main(["simulate", "--calibration-session", "--views", "8", "--seed", "1", "--out", str(out)])
+    assert rc == 0, capsys.readouterr().err
+    assert (out / "truth.json").is_file() and (out / "touch_pairs.csv").is_file()
+    rc = main(["calibrate", "robot", "--pairs", str(out / "touch_pairs.csv"), "--out", str(tmp_path / "robot.yaml")])
+    assert rc == 0, capsys.readouterr().err
+    from thermoteach_app.core.calibration.calibration_file import read_calibration
+    from thermoteach_app.core.frames import Rig
+
+    truth = Rig.from_dict(json.loads((out / "truth.json").read_text())["rig"])
+    T = read_calibration(tmp_path / "robot.yaml").transforms["T_base_sensor"]
+    # 0.1 mm touch noise: the registered sensor pose is within 0.5 mm of the simulator's truth
+    assert np.linalg.norm(T.translation - truth.T_base_sensor.translation) < 0.5e-3

@@ -17,7 +17,12 @@ from thermoteach_app import __version__
 from thermoteach_app.errors import ThermoTeachError
 
 #: Subcommand modules, in the order ``--help`` lists them.
-COMMAND_MODULES: tuple[str, ...] = ("thermoteach_app.cli.simulate", "thermoteach_app.cli.info", "thermoteach_app.cli.robot")
+COMMAND_MODULES: tuple[str, ...] = (
+    "thermoteach_app.cli.simulate",
+    "thermoteach_app.cli.info",
+    "thermoteach_app.cli.robot",
+    "thermoteach_app.cli.calibrate",
+)
 
 
 class CliError(ThermoTeachError):

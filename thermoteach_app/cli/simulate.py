@@ -117,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _calibration_session(args: argparse.Namespace) -> int:
-    from thermoteach_app.core.calibration.simulated_session import write_simulated_session
+    from thermoteach_app.core.calibration.simulate import write_simulated_session
 
     out = write_simulated_session(args.out, n_views=args.views, seed=args.seed)
     print(f"wrote a simulated calibration session with {args.views} views to {out}")

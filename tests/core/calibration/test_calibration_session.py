@@ -1,0 +1,67 @@
+import numpy as np
+import pytest
+
+from thermoteach_app.core.calibration.calibration_file import (
+    CalibrationRecord,
+    load_rig,
+    read_calibration,
+    write_calibration,
+)
+from thermoteach_app.core.calibration.session import CalibrationSession
+from thermoteach_app.errors import InputFileError
+
+
+def test_save_resume_delete_recompute(computed_session, tmp_path):
+    session, res, rig = computed_session
+    session.save(tmp_path / "s")
+    again = CalibrationSession.load(tmp_path / "s")
+    assert list(again.views) == list(session.views)
+    v0, v1 = session.views["view_005"], again.views["view_005"]
+    np.testing.assert_array_equal(v0.rgb, v1.rgb)
+    np.testing.assert_array_equal(v0.thermal_c, v1.thermal_c)
+    assert again.touch_points == session.touch_points
+    # Deleting views and recomputing gives a new, still good, calibration without them.
+    again = session.copy()  # same views with their detections cached: recomputing skips detection
+    for vid in ["view_010", "view_011", "view_012", "view_013"]:
+        again.delete_view(vid)
+    res2 = again.compute()
+    assert "view_010" not in res2.intrinsics["thermal"].per_view_rms_px
+    assert len(res2.intrinsics["thermal"].per_view_rms_px) == 20
+    assert res2.camera("thermal").fx != res.camera("thermal").fx
+    assert abs(res2.camera("thermal").fx / rig.thermal_camera.fx - 1) < 0.005
+    assert "view_010" in session.views  # the original is untouched
+    with pytest.raises(KeyError):
+        again.delete_view("view_010")
+
+
+def test_yaml_round_trip_gives_the_rig(computed_session, tmp_path):
+    session, res, _ = computed_session
+    path = write_calibration(tmp_path / "cal.yaml", session.record(res))
+    text = path.read_text()
+    for key in ("camera_matrix", "distortion_coefficients", "image_width", "image_height", "T_base_sensor"):
+        assert key in text
+    rig = load_rig(path)
+    want = session.rig(res)
+    np.testing.assert_allclose(rig.thermal_camera.K, want.thermal_camera.K, rtol=1e-12)
+    np.testing.assert_allclose(rig.rgb_camera.dist, want.rgb_camera.dist, atol=1e-12)
+    np.testing.assert_allclose(rig.T_sensor_thermal.matrix, want.T_sensor_thermal.matrix, atol=1e-12)
+    np.testing.assert_allclose(rig.T_base_sensor.matrix, want.T_base_sensor.matrix, atol=1e-12)
+    rec = read_calibration(path)
+    assert rec.board == session.board
+    assert rec.camera_rms_px["thermal"] == pytest.approx(res.refined["thermal"].rms_cam_px)
+    assert rec.quality["robot_rms_mm"] == pytest.approx(res.robot.rms_mm)
+
+
+def test_bad_files_name_the_problem(tmp_path):
+    with pytest.raises(InputFileError, match="no session.json"):
+        CalibrationSession.load(tmp_path)
+    (tmp_path / "session.json").write_text("{not json")
+    with pytest.raises(InputFileError, match="not valid JSON"):
+        CalibrationSession.load(tmp_path)
+    with pytest.raises(InputFileError, match="not found"):
+        read_calibration(tmp_path / "missing.yaml")
+    partial = write_calibration(tmp_path / "partial.yaml", CalibrationRecord())
+    with pytest.raises(InputFileError, match="camera 'sensor' is missing"):
+        load_rig(partial)
+    with pytest.raises(InputFileError, match=".yaml"):
+        write_calibration(tmp_path / "cal.txt", CalibrationRecord())

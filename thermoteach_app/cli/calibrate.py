@@ -1,0 +1,249 @@
+"""``thermoteach calibrate``: intrinsics, stereo pair, rig session, robot registration, simulated session."""
+
+from __future__ import annotations
+
+import argparse
+import glob
+from pathlib import Path
+
+import numpy as np
+
+from thermoteach_app.errors import InputFileError, ThermoTeachError
+
+
+def _board(args: argparse.Namespace):
+    from thermoteach_app.core.calibration.board import ChessboardModel, parse_board_size
+
+    cols, rows = parse_board_size(args.board)
+    return ChessboardModel(cols=cols, rows=rows, square_m=args.square)
+
+
+def _files(pattern: str) -> list[Path]:
+    files = sorted(Path(p) for p in glob.glob(pattern))
+    if not files:
+        raise InputFileError(pattern, "no files match this pattern")
+    return files
+
+
+def _read_image(path: Path, modality: str) -> np.ndarray:
+    """A colour image (RGB order), or a thermal frame: .npy in degrees C, or an 8/16-bit image."""
+    if path.suffix.lower() == ".npy":
+        try:
+            return np.load(path)
+        except (OSError, ValueError) as exc:
+            raise InputFileError(path, f"cannot read the array ({exc})") from exc
+    import cv2
+
+    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if img is None:
+        raise InputFileError(path, "not a readable image")
+    if img.ndim == 3:
+        img = cv2.cvtColor(img[..., :3], cv2.COLOR_BGR2RGB)
+        if modality == "thermal":
+            img = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)
+    return img
+
+
+def _detect(
+    files: list[Path], board, modality: str
+) -> tuple[dict[str, np.ndarray], dict[str, str], tuple[int, int]]:
+    from thermoteach_app.core.calibration.detect import detect_rgb, detect_thermal
+
+    corners, failed, size = {}, {}, None
+    for f in files:
+        img = _read_image(f, modality)
+        det = detect_thermal(img, board) if modality == "thermal" else detect_rgb(img, board)
+        if size is not None and det.image_size != size:
+            raise InputFileError(f, f"image size {det.image_size} differs from the first image's {size}")
+        size = det.image_size
+        if det.found:
+            corners[f.name] = det.corners
+        else:
+            failed[f.name] = det.reason
+    assert size is not None
+    return corners, failed, size
+
+
+def _print_intrinsics(label: str, res, failed: dict[str, str]) -> None:
+    cam = res.camera
+    print(
+        f"{label}: RMS {res.rms_px:.4f} px ({res.rms_mm:.3f} mm at 1 m), fx {cam.fx:.2f} fy {cam.fy:.2f} px"
+    )
+    for vid, err in sorted(res.per_view_rms_px.items()):
+        mark = "  REJECTED: " + res.rejected[vid] if vid in res.rejected else ""
+        print(f"  {vid}: {err:.4f} px{mark}")
+    for vid, reason in sorted(failed.items()):
+        print(f"  {vid}: not used: {reason}")
+    if res.coverage is not None:
+        print(
+            f"  coverage {100 * res.coverage.area_fraction:.0f}% of the image; next view: {res.coverage.hint}"
+        )
+
+
+def _cmd_intrinsics(args: argparse.Namespace) -> int:
+    from thermoteach_app.core.calibration.calibration_file import CalibrationRecord, write_calibration
+    from thermoteach_app.core.calibration.intrinsics import calibrate_intrinsics
+
+    board = _board(args)
+    corners, failed, size = _detect(_files(args.images), board, args.modality)
+    res = calibrate_intrinsics(corners, board, size, args.modality)
+    _print_intrinsics(args.modality, res, failed)
+    rec = CalibrationRecord(board=board)
+    rec.cameras[args.modality] = res.camera
+    rec.camera_rms_px[args.modality] = res.rms_px
+    rec.camera_rms_mm[args.modality] = res.rms_mm
+    print(f"wrote {write_calibration(args.out, rec)}")
+    return 0
+
+
+def _cmd_stereo(args: argparse.Namespace) -> int:
+    from thermoteach_app.core.calibration.calibration_file import CalibrationRecord, write_calibration
+    from thermoteach_app.core.calibration.extrinsics import calibrate_extrinsics
+    from thermoteach_app.core.calibration.intrinsics import calibrate_intrinsics
+
+    board = _board(args)
+    files_a, files_b = _files(args.images_a), _files(args.images_b)
+    if len(files_a) != len(files_b):
+        raise InputFileError(
+            args.images_b, f"{len(files_b)} images, but --images-a has {len(files_a)}: need pairs"
+        )
+    res = {}
+    views = {}
+    for name, files, modality in (("a", files_a, args.modality_a), ("b", files_b, args.modality_b)):
+        c, failed, size = _detect(files, board, modality)
+        by_index = {str(i): c[f.name] for i, f in enumerate(files) if f.name in c}
+        res[name] = calibrate_intrinsics(by_index, board, size, name)
+        views[name] = by_index
+        _print_intrinsics(f"camera {name}", res[name], failed)
+    ext = calibrate_extrinsics(views["a"], views["b"], board, res["a"].camera, res["b"].camera)
+    print(
+        f"stereo: RMS {ext.rms_px:.4f} px over {ext.n_views} pairs, baseline {1000 * ext.baseline_m:.2f} mm"
+    )
+    rec = CalibrationRecord(board=board)
+    for name in ("a", "b"):
+        rec.cameras[name] = res[name].camera
+        rec.camera_rms_px[name] = res[name].rms_px
+    rec.transforms["T_a_b"] = ext.T_ref_cam
+    rec.quality["rms_px_a_b"] = ext.rms_px
+    rec.quality["baseline_mm"] = 1000 * ext.baseline_m
+    print(f"wrote {write_calibration(args.out, rec)}")
+    return 0
+
+
+def _cmd_rig(args: argparse.Namespace) -> int:
+    from thermoteach_app.core.calibration.calibration_file import write_calibration
+    from thermoteach_app.core.calibration.session import CalibrationSession
+
+    session = CalibrationSession.load(args.session_dir)
+    res = session.compute()
+    for vid, fails in sorted(res.failures.items()):
+        for modality, reason in fails.items():
+            print(f"{vid} {modality}: {reason}")
+    for name, intr in res.intrinsics.items():
+        ref = res.refined[name]
+        print(
+            f"{name}: RMS {ref.rms_cam_px:.4f} px (intrinsics alone {intr.rms_px:.4f} px, "
+            f"{len(intr.rejected)} views rejected); T_sensor_{name} baseline "
+            f"{1000 * np.linalg.norm(ref.T_ref_cam.translation):.2f} mm; next view: {intr.coverage.hint}"
+        )
+        for vid, reason in intr.rejected.items():
+            print(f"  {vid} rejected: {reason}")
+    if np.isfinite(res.rgb_thermal_rms_px):
+        print(f"rgb -> thermal through the rig: RMS {res.rgb_thermal_rms_px:.4f} px")
+    if res.robot is not None:
+        print(
+            f"robot ({res.robot.method}): residual RMS {res.robot.rms_mm:.3f} mm, max {res.robot.max_mm:.3f} mm"
+        )
+    print(f"wrote {write_calibration(args.out, session.record(res))}")
+    return 0
+
+
+def read_pairs(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Touch-point pairs from a CSV with header ``base_x,base_y,base_z,sensor_x,sensor_y,sensor_z`` (m)."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputFileError(path, "pairs file not found")
+    lines = [ln.strip() for ln in path.read_text().splitlines() if ln.strip() and not ln.startswith("#")]
+    header = [h.strip() for h in lines[0].split(",")] if lines else []
+    want = ["base_x", "base_y", "base_z", "sensor_x", "sensor_y", "sensor_z"]
+    if header != want:
+        raise InputFileError(path, f"header must be {','.join(want)}, got {','.join(header)!r}")
+    rows = []
+    for k, ln in enumerate(lines[1:], start=2):
+        try:
+            vals = [float(x) for x in ln.split(",")]
+        except ValueError as exc:
+            raise InputFileError(path, f"line {k}: not numbers ({exc})") from exc
+        if len(vals) != 6:
+            raise InputFileError(path, f"line {k}: {len(vals)} values, expected 6")
+        rows.append(vals)
+    arr = np.array(rows, float).reshape(-1, 6)
+    return arr[:, 3:], arr[:, :3]
+
+
+def _cmd_robot(args: argparse.Namespace) -> int:
+    from thermoteach_app.core.calibration.calibration_file import CalibrationRecord, write_calibration
+    from thermoteach_app.core.calibration.robot_registration import register_touch_points
+
+    p_sensor, p_base = read_pairs(args.pairs)
+    res = register_touch_points(p_sensor, p_base)
+    print(
+        f"T_base_sensor from {len(p_base)} touch points: residual RMS {res.rms_mm:.3f} mm, max {res.max_mm:.3f} mm"
+    )
+    rec = CalibrationRecord()
+    rec.transforms["T_base_sensor"] = res.T_base_sensor
+    rec.quality["robot_rms_mm"] = res.rms_mm
+    rec.quality["robot_max_mm"] = res.max_mm
+    print(f"wrote {write_calibration(args.out, rec)}")
+    return 0
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from thermoteach_app.core.calibration.simulate import write_simulated_session
+
+    if args.views < 4:
+        raise ThermoTeachError(f"--views must be at least 4, got {args.views}")
+    out = write_simulated_session(args.out, n_views=args.views, seed=args.seed)
+    print(f"wrote a simulated calibration session with {args.views} views to {out}")
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``calibrate`` and its subcommands."""
+    p = subparsers.add_parser("calibrate", help="calibrate cameras, the sensor rig and the robot base")
+    sub = p.add_subparsers(dest="calibrate_command", metavar="STEP", required=True)
+
+    def board_args(q: argparse.ArgumentParser) -> None:
+        q.add_argument("--board", required=True, help="inner corners COLSxROWS, e.g. 9x6")
+        q.add_argument("--square", required=True, type=float, help="square size in metres")
+        q.add_argument("--out", required=True, help="calibration YAML to write")
+
+    q = sub.add_parser("intrinsics", help="one camera's intrinsics from board images")
+    q.add_argument("--images", required=True, help="glob of images (thermal: .npy in degrees C or 8/16-bit)")
+    q.add_argument("--modality", choices=["rgb", "thermal"], default="rgb")
+    board_args(q)
+    q.set_defaults(func=_cmd_intrinsics)
+
+    q = sub.add_parser("stereo", help="two cameras: intrinsics, then R and T of camera b in camera a")
+    q.add_argument("--images-a", required=True, help="glob of camera a's images (paired by sorted order)")
+    q.add_argument("--images-b", required=True, help="glob of camera b's images")
+    q.add_argument("--modality-a", choices=["rgb", "thermal"], default="rgb")
+    q.add_argument("--modality-b", choices=["rgb", "thermal"], default="rgb")
+    board_args(q)
+    q.set_defaults(func=_cmd_stereo)
+
+    q = sub.add_parser("rig", help="the whole rig from a calibration session folder")
+    q.add_argument("session_dir", help="session folder (session.json and view files)")
+    q.add_argument("--out", required=True, help="calibration YAML to write")
+    q.set_defaults(func=_cmd_rig)
+
+    q = sub.add_parser("robot", help="T_base_sensor from touch-point pairs")
+    q.add_argument("--pairs", required=True, help="CSV base_x,base_y,base_z,sensor_x,sensor_y,sensor_z (m)")
+    q.add_argument("--out", required=True, help="calibration YAML to write")
+    q.set_defaults(func=_cmd_robot)
+
+    q = sub.add_parser("simulate-session", help="write a calibration session from the simulated cell")
+    q.add_argument("--out", required=True, help="session folder to write")
+    q.add_argument("--views", type=int, default=24, help="number of board views (default 24)")
+    q.add_argument("--seed", type=int, default=0)
+    q.set_defaults(func=_cmd_simulate)
