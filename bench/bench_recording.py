@@ -31,8 +31,11 @@ def synthetic_frames(n: int, rig) -> list[Frame]:
     frames = []
     for i in range(n):
         rgb = np.clip(rng.normal(128, 20, (r.height, r.width, 3)), 0, 255).astype(np.uint8)
-        thermal = (22 + 5 * np.exp(-(((np.mgrid[0 : t.height, 0 : t.width] - 100.0) ** 2).sum(0)) / 400)
-                   + rng.normal(0, 0.05, (t.height, t.width))).astype(np.float32)
+        thermal = (
+            22
+            + 5 * np.exp(-(((np.mgrid[0 : t.height, 0 : t.width] - 100.0) ** 2).sum(0)) / 400)
+            + rng.normal(0, 0.05, (t.height, t.width))
+        ).astype(np.float32)
         frames.append(Frame(i, depth, rgb, thermal, {"depth": i / 10, "rgb": i / 10, "thermal": i / 10}))
     return frames
 
@@ -72,8 +75,10 @@ def main() -> None:
             read.append(time.perf_counter() - t0)
         size = sum(p.stat().st_size for p in (base / "rec").rglob("*") if p.is_file()) / len(frames)
     mw, mr, bw, br = (statistics.median(x) * 1e3 for x in (write, read, raw_w, raw_r))
-    print(f"frame: depth {rig.depth_camera.width}x{rig.depth_camera.height}, rgb {rig.rgb_camera.width}x"
-          f"{rig.rgb_camera.height}, thermal {rig.thermal_camera.width}x{rig.thermal_camera.height}; {len(frames)} frames")
+    print(
+        f"frame: depth {rig.depth_camera.width}x{rig.depth_camera.height}, rgb {rig.rgb_camera.width}x"
+        f"{rig.rgb_camera.height}, thermal {rig.thermal_camera.width}x{rig.thermal_camera.height}; {len(frames)} frames"
+    )
     print(f"write: {mw:.1f} ms/frame median (raw .npy baseline {bw:.1f} ms, ratio {mw / bw:.1f}x)")
     print(f"read:  {mr:.1f} ms/frame median (raw .npy baseline {br:.1f} ms, ratio {mr / br:.1f}x)")
     print(f"size:  {size / 1e6:.2f} MB/frame on disk")

@@ -10,8 +10,29 @@ from thermoteach_app.core.recording import Recording
 
 def test_simulate_writes_a_recording_with_truth(tmp_path, capsys):
     out = tmp_path / "rec"
-    rc = main(["simulate", "--object", "plate", "--stroke", "line", "--length", "0.05", "--speed", "0.05",
-               "--seconds", "1.5", "--fps", "10", "--resolution-scale", "0.2", "--seed", "3", "--out", str(out)])
+    rc = main(
+        [
+            "simulate",
+            "--object",
+            "plate",
+            "--stroke",
+            "line",
+            "--length",
+            "0.05",
+            "--speed",
+            "0.05",
+            "--seconds",
+            "1.5",
+            "--fps",
+            "10",
+            "--resolution-scale",
+            "0.2",
+            "--seed",
+            "3",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0
     assert "wrote 16 frames spanning 1.5 s" in capsys.readouterr().out
     rec = Recording.open(out)
@@ -29,8 +50,19 @@ def test_simulate_writes_a_recording_with_truth(tmp_path, capsys):
 
 def test_simulate_bad_input_is_one_line_and_exit_2(tmp_path):
     proc = subprocess.run(
-        [sys.executable, "-m", "thermoteach_app.cli", "simulate", "--speed", "-1", "--out", str(tmp_path / "r")],
-        capture_output=True, text=True, timeout=120,
+        [
+            sys.executable,
+            "-m",
+            "thermoteach_app.cli",
+            "simulate",
+            "--speed",
+            "-1",
+            "--out",
+            str(tmp_path / "r"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
@@ -52,7 +84,9 @@ def test_simulate_calibration_session_then_calibrate_rig(tmp_path, capsys):
     rc = main(["simulate", "--calibration-session", "--views", "8", "--seed", "1", "--out", str(out)])
     assert rc == 0, capsys.readouterr().err
     assert (out / "truth.json").is_file() and (out / "touch_pairs.csv").is_file()
-    rc = main(["calibrate", "robot", "--pairs", str(out / "touch_pairs.csv"), "--out", str(tmp_path / "robot.yaml")])
+    rc = main(
+        ["calibrate", "robot", "--pairs", str(out / "touch_pairs.csv"), "--out", str(tmp_path / "robot.yaml")]
+    )
     assert rc == 0, capsys.readouterr().err
     from thermoteach_app.core.calibration.calibration_file import read_calibration
     from thermoteach_app.core.frames import Rig

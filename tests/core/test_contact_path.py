@@ -3,7 +3,12 @@ import json
 import numpy as np
 import pytest
 
-from thermoteach_app.core.contact_path import ContactPath, ContactPathError, load_contact_path, save_contact_path
+from thermoteach_app.core.contact_path import (
+    ContactPath,
+    ContactPathError,
+    load_contact_path,
+    save_contact_path,
+)
 from thermoteach_app.core.geometry import Transform
 
 
@@ -11,9 +16,18 @@ def _path(n=5):
     t = np.linspace(0, 2, n)
     pos = np.column_stack([np.linspace(0, 0.15, n), np.zeros(n), np.ones(n)])
     nrm = np.tile([0.0, 0.0, -1.0], (n, 1))
-    return ContactPath(t, pos, nrm, np.full(n, 0.8), np.arange(n) * 3,
-                       Transform.from_rotvec([0.1, 0.2, 0.3], [0.4, 0.0, 0.5], "sensor", "base"),
-                       recording="rec", method="divergence", parameters={"d1_m": 0.003}, gaps=[1, 2])
+    return ContactPath(
+        t,
+        pos,
+        nrm,
+        np.full(n, 0.8),
+        np.arange(n) * 3,
+        Transform.from_rotvec([0.1, 0.2, 0.3], [0.4, 0.0, 0.5], "sensor", "base"),
+        recording="rec",
+        method="divergence",
+        parameters={"d1_m": 0.003},
+        gaps=[1, 2],
+    )
 
 
 def test_round_trip(tmp_path):

@@ -36,6 +36,8 @@ def test_no_core_source_mentions_qt_imports():
     for f in (PACKAGE / "core").rglob("*.py"):
         for line in f.read_text().splitlines():
             s = line.strip()
-            if s.startswith(("import ", "from ")) and any(q in s for q in ("PySide6", "pyvistaqt", "PyQt", "qtpy")):
+            if s.startswith(("import ", "from ")) and any(
+                q in s for q in ("PySide6", "pyvistaqt", "PyQt", "qtpy")
+            ):
                 offenders.append(f"{f}: {s}")
     assert not offenders

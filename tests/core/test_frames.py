@@ -16,8 +16,14 @@ def test_rig_dict_round_trip():
 def test_rig_checks_frames():
     rig = default_rig(depth_scale=0.1)
     with pytest.raises(ValueError, match="T_sensor_rgb must map rgb -> sensor"):
-        Rig(rig.depth_camera, rig.rgb_camera, rig.thermal_camera, Transform.identity("sensor", "rgb"),
-            rig.T_sensor_thermal, rig.T_base_sensor)
+        Rig(
+            rig.depth_camera,
+            rig.rgb_camera,
+            rig.thermal_camera,
+            Transform.identity("sensor", "rgb"),
+            rig.T_sensor_thermal,
+            rig.T_base_sensor,
+        )
 
 
 def test_cell_layout_matches_paper_scale():
@@ -37,8 +43,13 @@ def test_cell_layout_matches_paper_scale():
 
 
 def test_frame_validates():
-    ok = dict(index=0, depth_m=np.zeros((4, 5), np.float32), rgb=np.zeros((4, 5, 3), np.uint8),
-              thermal_c=np.zeros((2, 3), np.float32), timestamps={"depth": 0, "rgb": 0, "thermal": 0})
+    ok = dict(
+        index=0,
+        depth_m=np.zeros((4, 5), np.float32),
+        rgb=np.zeros((4, 5, 3), np.uint8),
+        thermal_c=np.zeros((2, 3), np.float32),
+        timestamps={"depth": 0, "rgb": 0, "thermal": 0},
+    )
     Frame(**ok)
     with pytest.raises(ValueError, match="rgb must be"):
         Frame(**{**ok, "rgb": np.zeros((4, 5), np.uint8)})
@@ -48,10 +59,22 @@ def test_frame_validates():
 
 def test_fused_cloud_subset():
     n = 6
-    c = FusedCloud(np.random.rand(n, 3), np.zeros((n, 3), np.uint8), np.arange(n, dtype=np.float32),
-                   np.ones(n, bool), np.ones(n, bool), np.arange(n))
+    c = FusedCloud(
+        np.random.rand(n, 3),
+        np.zeros((n, 3), np.uint8),
+        np.arange(n, dtype=np.float32),
+        np.ones(n, bool),
+        np.ones(n, bool),
+        np.arange(n),
+    )
     s = c.subset(c.temperature_c > 2)
     assert len(s) == 3 and list(s.pixel_index) == [3, 4, 5]
     with pytest.raises(ValueError, match="rows"):
-        FusedCloud(np.zeros((3, 3)), np.zeros((2, 3), np.uint8), np.zeros(3, np.float32),
-                   np.ones(3, bool), np.ones(3, bool), np.arange(3))
+        FusedCloud(
+            np.zeros((3, 3)),
+            np.zeros((2, 3), np.uint8),
+            np.zeros(3, np.float32),
+            np.ones(3, bool),
+            np.ones(3, bool),
+            np.arange(3),
+        )

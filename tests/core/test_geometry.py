@@ -13,7 +13,9 @@ def cam():
 
 def test_projection_matches_opencv(cam):
     rng = np.random.default_rng(1)
-    p = np.column_stack([rng.uniform(-0.3, 0.3, 500), rng.uniform(-0.2, 0.2, 500), rng.uniform(0.5, 2.0, 500)])
+    p = np.column_stack(
+        [rng.uniform(-0.3, 0.3, 500), rng.uniform(-0.2, 0.2, 500), rng.uniform(0.5, 2.0, 500)]
+    )
     uv, z = cam.project(p)
     ref, _ = cv2.projectPoints(p, np.zeros(3), np.zeros(3), cam.K, cam.dist_array)
     np.testing.assert_allclose(uv, ref.reshape(-1, 2), atol=1e-9)

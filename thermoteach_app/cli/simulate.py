@@ -28,9 +28,14 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="plate, cylinder, freeform, or the path of an STL/PLY/OBJ mesh in metres (default: plate)",
     )
     p.add_argument(
-        "--stroke", default="line", choices=["line", "arc", "zigzag", "spiral"], help="path shape (default: line)"
+        "--stroke",
+        default="line",
+        choices=["line", "arc", "zigzag", "spiral"],
+        help="path shape (default: line)",
     )
-    p.add_argument("--length", type=float, default=0.15, metavar="M", help="stroke length in metres (default: 0.15)")
+    p.add_argument(
+        "--length", type=float, default=0.15, metavar="M", help="stroke length in metres (default: 0.15)"
+    )
     p.add_argument(
         "--speed", type=float, default=0.03, metavar="M_PER_S", help="fingertip speed in m/s (default: 0.03)"
     )
