@@ -20,6 +20,7 @@ from thermoteach_app.errors import ThermoTeachError
 COMMAND_MODULES: tuple[str, ...] = (
     "thermoteach_app.cli.simulate",
     "thermoteach_app.cli.info",
+    "thermoteach_app.cli.process",
     "thermoteach_app.cli.robot",
     "thermoteach_app.cli.calibrate",
 )

@@ -17,3 +17,20 @@ __all__ = [
     "surface_laplacian",
     "taylor_exponents",
 ]
+
+# The contact estimator (anchors, candidate regions, posterior) and its runner over a source.
+from thermoteach_app.core.estimator.anchors import Anchor, find_anchor  # noqa: E402
+from thermoteach_app.core.estimator.config import METHODS, EstimatorConfig  # noqa: E402
+from thermoteach_app.core.estimator.pipeline import ContactEstimator, ContactPoint  # noqa: E402
+from thermoteach_app.core.estimator.source import estimate_contact_path, thin_contact_path  # noqa: E402
+
+__all__ += [
+    "METHODS",
+    "Anchor",
+    "ContactEstimator",
+    "ContactPoint",
+    "EstimatorConfig",
+    "estimate_contact_path",
+    "find_anchor",
+    "thin_contact_path",
+]

@@ -1,0 +1,218 @@
+import json
+
+import numpy as np
+import pytest
+from estimator_scenes import Z0, finger_points, plane_points, stroke_frames, trace_temperature, visible
+
+from thermoteach_app.cli import main
+from thermoteach_app.core.contact_path import load_contact_path
+from thermoteach_app.core.estimator.config import METHODS, EstimatorConfig
+from thermoteach_app.core.estimator.pipeline import ContactEstimator, cooling_rates
+from thermoteach_app.core.estimator.source import contact_path_from_points, split_cloud, thin_contact_path
+from thermoteach_app.core.evaluation import evaluate_points
+
+
+def run(frames, cfg):
+    est = ContactEstimator(cfg)
+    pts = []
+    for f in frames:
+        pts += est.step(*f)
+    return pts + est.finish()
+
+
+@pytest.fixture(scope="module")
+def analytic_stroke():
+    # a pressure bump makes x = -0.01 the hottest spot of the trace
+    return stroke_frames(
+        n=24, noise_k=0.03, bump=lambda x: 1.0 + 0.8 * np.exp(-((x + 0.01) ** 2) / (2 * 0.004**2))
+    )
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_analytic_stroke_gives_one_point_per_frame_on_the_trace(analytic_stroke, method):
+    pts = run(analytic_stroke, EstimatorConfig(method=method))
+    frames = [p.frame_index for p in pts]
+    assert frames == sorted(set(frames))
+    assert len(pts) >= 15
+    pos = np.array([p.position for p in pts])
+    # the trace's centre line is y = 0 on the plane z = Z0
+    assert np.all(np.abs(pos[:, 2] - Z0) < 1e-9)
+    lateral = np.abs(pos[:, 1])
+    assert lateral.mean() < (0.0015 if method == "temperature" else 0.001)
+    for p in pts:
+        assert p.time_s == pytest.approx(p.frame_index / 10.0)
+        assert p.decided_at >= p.frame_index
+        assert np.allclose(p.normal, [0, 0, -1], atol=1e-6)  # facing the sensor at the origin
+        assert 0.0 <= p.confidence <= 1.0
+
+
+def test_divergence_is_not_drawn_to_the_hot_spot_like_temperature(analytic_stroke):
+    # along the stroke the finger moves 3 mm per frame; a hot spot pulls method 2's points
+    true_x = {f[0]: -0.04 + 0.003 * f[0] for f in analytic_stroke}
+
+    def along_error(method):
+        pts = run(analytic_stroke, EstimatorConfig(method=method))
+        return np.array([p.position[0] - true_x[p.frame_index] for p in pts])
+
+    t_err, d_err = along_error("temperature"), along_error("divergence")
+    assert np.std(np.diff(d_err)) < np.std(np.diff(t_err))
+
+
+def test_hover_and_lift_give_gaps_not_points():
+    frames = []
+    for i in range(16):
+        fx = -0.02 + 0.003 * i
+        hovering = i < 3
+        obj = plane_points(0.05, 0.0007, jitter_m=0.0001, seed=i)
+        if not hovering:
+            obj = visible(obj, (fx, 0.0))
+        t = trace_temperature(obj, fx) if not hovering else np.full(len(obj), 22.0)
+        hand = finger_points((fx, 0.0), gap_m=0.02 if hovering else 0.0, spacing_m=0.001)
+        frames.append((i, i / 10.0, obj, t, hand))
+    # two frames with the finger lifted away at the end: the last touches are decided from them
+    for i in (16, 17):
+        obj = plane_points(0.05, 0.0007, jitter_m=0.0001, seed=i)
+        frames.append((i, i / 10.0, obj, trace_temperature(obj, -0.02 + 0.003 * 15), np.empty((0, 3))))
+    pts = run(frames, EstimatorConfig(method="divergence"))
+    got = {p.frame_index for p in pts}
+    assert not got & {0, 1, 2, 16, 17}
+    assert {13, 14, 15} <= got  # decided once the finger left
+    assert np.all(np.abs(np.array([p.position[1] for p in pts])) < 0.0015)
+
+
+def test_cooling_rates_fit_slopes_with_gaps():
+    t = np.arange(6) * 0.1
+    y = np.c_[22 - 1.5 * t, 30 - 0.5 * t, 25 + 0 * t]
+    y[2, 1] = np.nan
+    y[1:, 2] = np.nan
+    r = cooling_rates(t, y, 3)
+    assert r[0] == pytest.approx(-1.5)
+    assert r[1] == pytest.approx(-0.5)
+    assert np.isnan(r[2])
+
+
+def test_bad_frames_are_refused():
+    est = ContactEstimator()
+    est.step(0, 0.0, np.zeros((2, 3)), np.zeros(2), np.zeros((0, 3)))
+    with pytest.raises(ValueError, match="does not follow"):
+        est.step(1, 0.0, np.zeros((2, 3)), np.zeros(2), np.zeros((0, 3)))
+    with pytest.raises(ValueError, match="finite"):
+        est.step(2, 1.0, np.zeros((2, 3)), np.array([1.0, np.nan]), np.zeros((0, 3)))
+    with pytest.raises(ValueError, match="method"):
+        EstimatorConfig(method="magic")
+
+
+# ---------------------------------------------------------------- the simulated teaching cell
+
+
+@pytest.fixture(scope="module")
+def sim_recording(tmp_path_factory):
+    from thermoteach_app.core.recording import record
+    from thermoteach_app.core.sensors.simulated.cell import SimulatedCell
+    from thermoteach_app.core.sensors.simulated.config import SimulationConfig
+
+    cfg = SimulationConfig(length_m=0.06, depth_scale=0.35, rgb_scale=0.25, hover_s=0.3, tail_s=0.5, seed=4)
+    path = tmp_path_factory.mktemp("sim") / "line"
+    record(SimulatedCell(cfg), path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def sim_paths(sim_recording):
+    from thermoteach_app.core.fusion import fuse_frame
+    from thermoteach_app.core.recording import Recording
+    from thermoteach_app.core.segmentation import ClassicalSegmenter, segment
+
+    rec = Recording.open(sim_recording)
+    frames = {"truth": [], "classical": []}
+    segmenter = ClassicalSegmenter()
+    for i in range(len(rec)):
+        frame, truth = rec.frame(i), rec.truth(i)
+        cloud = fuse_frame(frame, rec.rig)
+        for seg in frames:
+            labels = segment(cloud, seg, truth_pixel_labels=truth.labels, segmenter=segmenter)
+            frames[seg].append((frame.index, frame.time_s, *split_cloud(cloud, labels)))
+    out = {}
+    for seg, fr in frames.items():
+        for method in ("anchor", "divergence"):
+            cfg = EstimatorConfig(method=method)
+            out[seg, method] = contact_path_from_points(run(fr, cfg), [f[0] for f in fr], rec.rig, cfg)
+    return rec, out
+
+
+@pytest.mark.parametrize("seg", ["truth", "classical"])
+def test_simulated_stroke_against_ground_truth(sim_paths, seg):
+    rec, paths = sim_paths
+    stroke = rec.stroke_truth()
+    div = paths[seg, "divergence"]
+    anc = paths[seg, "anchor"]
+    e_div = evaluate_points(div.positions_sensor_m, stroke.polyline_sensor)
+    e_anc = evaluate_points(anc.positions_sensor_m, stroke.polyline_sensor)
+    assert e_div.n_points >= 10
+    # the heat trace beats the occlusion-biased anchors by far (paper Table 2: 2.2 vs 9.0 mm)
+    assert e_div.mean_deviation_mm < 1.5
+    assert e_anc.mean_deviation_mm > 3 * e_div.mean_deviation_mm
+    # points come from frames in contact (the touch threshold admits a frame or two of the
+    # finger's last millimetres of approach)
+    touching = [rec.truth(int(fi)).contact_point_sensor is not None for fi in div.frame_indices]
+    assert sum(not t for t in touching) <= 2
+    # and the points advance along the stroke in time
+    t_true = stroke.times_s[
+        np.argmin(
+            np.linalg.norm(stroke.polyline_sensor[None] - div.positions_sensor_m[:, None], axis=2), axis=1
+        )
+    ]
+    assert np.all(np.diff(t_true) > -0.15)
+    assert div.gaps and set(div.gaps).isdisjoint(div.frame_indices.tolist())
+
+
+def test_thin_keeps_n_points_evenly_in_time(sim_paths):
+    _, paths = sim_paths
+    p = paths["truth", "divergence"]
+    th = thin_contact_path(p, 8)
+    assert len(th) == 8
+    assert th.times_s[0] == p.times_s[0]
+    # equal steps of a whole number of frames, spanning as much of the path as that allows
+    steps = np.diff(th.times_s)
+    frame_dt = np.median(np.diff(p.times_s))
+    k = np.floor((p.times_s[-1] - p.times_s[0]) / frame_dt / 7 + 1e-6)
+    assert np.allclose(steps, k * frame_dt)
+    assert p.times_s[-1] - th.times_s[-1] < 7 * frame_dt + 1e-9
+    assert th.parameters["thinned_to"] == 8
+    with pytest.raises(ValueError):
+        thin_contact_path(p, 1)
+
+
+def test_cli_process_and_evaluate(sim_recording, tmp_path, capsys):
+    out = tmp_path / "path.json"
+    assert main(["process", str(sim_recording), "--segmentation", "truth", "--out", str(out), "--quiet"]) == 0
+    path = load_contact_path(out)
+    assert path.method == "divergence" and len(path) >= 10
+    assert path.parameters["segmentation"] == "truth"
+    assert path.parameters["estimator"]["ring_inner_m"] == EstimatorConfig().ring_inner_m
+    capsys.readouterr()
+    assert main(["evaluate", str(out), "--truth", str(sim_recording), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["n_points"] == len(path)
+    assert 0 < d["mean_deviation_mm"] < 1.5
+    assert d["max_deviation_mm"] >= d["mean_deviation_mm"]
+    assert d["step_length_std_mm"] >= 0
+    assert main(["evaluate", str(out), "--truth", str(sim_recording)]) == 0
+    assert "mean deviation" in capsys.readouterr().out
+
+
+def test_cli_bad_recording_is_one_line(tmp_path, capsys):
+    bad = tmp_path / "rec"
+    bad.mkdir()
+    (bad / "metadata.json").write_text("{ not json")
+    assert main(["process", str(bad), "--out", str(tmp_path / "p.json")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "metadata.json" in err[0]
+    assert main(["process", str(tmp_path / "missing"), "--out", str(tmp_path / "p.json")]) == 2
+    assert "no such recording" in capsys.readouterr().err
+
+
+def test_cli_offers_every_method():
+    from thermoteach_app.cli.process import METHODS as CLI_METHODS
+
+    assert CLI_METHODS == METHODS

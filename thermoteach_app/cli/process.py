@@ -1,0 +1,144 @@
+"""``thermoteach process REC --out path.json`` and ``thermoteach evaluate path.json --truth REC``.
+
+``process`` runs the contact estimator (paper modules 2-3) over a recording and writes the
+contact path (``docs/path-format.md``); ``evaluate`` prints the paper's figures of a contact path
+against the recording's true stroke (``docs/estimator.md``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from thermoteach_app.errors import InputFileError, ThermoTeachError
+
+METHODS = ("anchor", "temperature", "divergence", "spatiotemporal")
+
+
+class EstimationError(ThermoTeachError):
+    """The estimator cannot run on this input (no truth labels for ``--segmentation truth``, ...)."""
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the ``process`` and ``evaluate`` subcommands."""
+    p = subparsers.add_parser(
+        "process",
+        help="estimate the contact path of a recorded stroke",
+        description="Run the contact estimator over a recording: fusion, hand/object segmentation, "
+        "anchor points, candidate regions and the Bayesian contact point per frame. Writes the "
+        "contact path as JSON (format thermoteach.contact_path, docs/path-format.md).",
+    )
+    p.add_argument("recording", metavar="REC", help="recording folder")
+    p.add_argument("--method", choices=METHODS, default="divergence", help="estimator (default: divergence)")
+    p.add_argument(
+        "--segmentation",
+        choices=("classical", "truth"),
+        default="classical",
+        help="hand/object segmentation: classical (temperature, colour, geometry) or the recording's "
+        "ground-truth labels (simulated recordings)",
+    )
+    p.add_argument(
+        "--points", type=int, default=None, metavar="N", help="keep N points evenly spread in time"
+    )
+    p.add_argument("--out", required=True, metavar="PATH", help="contact path JSON to write")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.set_defaults(func=run_process)
+
+    e = subparsers.add_parser(
+        "evaluate",
+        help="compare a contact path with a recording's true stroke",
+        description="Print the mean deviation from the true stroke, the standard deviation of the step "
+        "length (paper Eq. 13) and the maximum deviation, in millimetres.",
+    )
+    e.add_argument("path", metavar="PATH", help="contact path JSON")
+    e.add_argument("--truth", required=True, metavar="REC", help="recording with the true stroke")
+    e.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    e.set_defaults(func=run_evaluate)
+
+
+def _open_recording(path: str) -> Any:
+    from thermoteach_app.core.recording import Recording
+
+    if not Path(path).exists():
+        raise InputFileError(path, "no such recording folder")
+    return Recording.open(path)
+
+
+def _progress(enabled: bool):  # noqa: ANN202 - a small closure
+    if not enabled:
+        return None
+
+    def show(done: int, total: int | None) -> None:
+        text = f"\rframe {done}" + (f" / {total}" if total else "")
+        print(text, end="", file=sys.stderr, flush=True)
+
+    return show
+
+
+def run_process(args: argparse.Namespace) -> int:
+    """Estimate and write the contact path; returns the exit code."""
+    from thermoteach_app.core.contact_path import save_contact_path
+    from thermoteach_app.core.estimator.config import EstimatorConfig
+    from thermoteach_app.core.estimator.source import estimate_contact_path, thin_contact_path
+
+    rec = _open_recording(args.recording)
+    if args.segmentation == "truth" and rec.frames_with_truth == 0:
+        raise EstimationError(
+            f"{args.recording}: --segmentation truth needs ground-truth labels; this recording has none"
+        )
+    if args.points is not None and args.points < 2:
+        raise EstimationError(f"--points must be at least 2, got {args.points}")
+    show = _progress(not args.quiet and sys.stderr.isatty())
+    try:
+        path = estimate_contact_path(
+            rec,
+            EstimatorConfig(method=args.method),
+            segmentation=args.segmentation,
+            recording=str(Path(args.recording).resolve()),
+            progress=show,
+        )
+    except ValueError as exc:
+        raise EstimationError(f"{args.recording}: {exc}") from None
+    finally:
+        if show is not None:
+            print(file=sys.stderr)
+    if args.points is not None:
+        path = thin_contact_path(path, args.points)
+    save_contact_path(args.out, path)
+    if not args.quiet:
+        print(f"{len(path)} contact points ({len(path.gaps)} frames without contact) -> {args.out}")
+    return 0
+
+
+def run_evaluate(args: argparse.Namespace) -> int:
+    """Print the figures of a contact path against the true stroke; returns the exit code."""
+    from thermoteach_app.core.contact_path import load_contact_path
+    from thermoteach_app.core.evaluation import evaluate_points
+
+    path = load_contact_path(args.path)
+    rec = _open_recording(args.truth)
+    stroke = rec.stroke_truth()
+    if stroke is None:
+        raise EstimationError(f"{args.truth}: the recording has no true stroke (truth/stroke.json)")
+    if len(path) == 0:
+        raise EstimationError(f"{args.path}: the contact path has no points")
+    errors = evaluate_points(path.positions_sensor_m, stroke.polyline_sensor)
+    result: dict[str, Any] = {
+        **errors.to_dict(),
+        "method": path.method,
+        "path": str(args.path),
+        "truth": str(args.truth),
+    }
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(f"contact path     {args.path} ({path.method}, {errors.n_points} points)")
+    print(f"mean deviation   {errors.mean_deviation_mm:.3f} mm")
+    print(
+        f"step length std  {errors.step_length_std_mm:.3f} mm (mean step {errors.mean_step_length_mm:.3f} mm)"
+    )
+    print(f"max deviation    {errors.max_deviation_mm:.3f} mm")
+    return 0

@@ -1,0 +1,234 @@
+"""Configuration of the contact estimator (paper modules 2-3): one typed, frozen object.
+
+Every parameter the paper does not give is a default of ours; each attribute says its reason
+(see also ``docs/estimator.md`` and ``../shared/notes/method.md``). Lengths in metres, times in
+seconds, temperatures in degrees Celsius.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+#: The four estimators: the paper's methods 1-3 and ours.
+METHODS: tuple[str, ...] = ("anchor", "temperature", "divergence", "spatiotemporal")
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """Parameters of the contact estimator.
+
+    Attributes
+    ----------
+    method:
+        ``"anchor"`` (paper method 1: the anchor point is the contact point), ``"temperature"``
+        (method 2: likelihood rising with temperature), ``"divergence"`` (method 3, the paper's:
+        likelihood falling with the surface Laplacian of temperature) or ``"spatiotemporal"``
+        (ours: the divergence combined with the observed cooling rate dT/dt of each candidate
+        point in the frames after the finger uncovered it). Default ``"divergence"``.
+    ring_inner_m, ring_outer_m:
+        d1 and d2 of section 5.1: the anchor is the centroid of the object points whose distance
+        to their nearest hand point lies in ``[d1, d2)``. d1 = 3 mm lies above the 3D sensor's
+        noise plus the error of the segmentation at the hand's boundary (points closer than that
+        may be mislabelled finger); d2 = 10 mm is about a finger's half-width, so the ring hugs
+        the fingertip.
+    touch_threshold_m:
+        The hand touches the object only if its nearest point is within this distance of an
+        object point; farther is hovering: no contact in that frame. Default 5 mm (method.md):
+        above the depth noise and the boundary error, below the height of a lifted finger.
+    min_ring_points:
+        Fewer ring points than this is no ring (no contact). Default 10: a centroid of fewer
+        points is dominated by noise and by the occlusion shadow.
+    ring_link_m:
+        The ring is the largest set of ring points linked by steps of at most this. Default
+        4 mm: about 2 point spacings of a half-resolution cloud (7 at full), far below the gap
+        between the fingertip's ring and that of another part of the hand or of a stray
+        mislabelled point.
+    min_touch_points:
+        At least this many object points must lie within the touch threshold of the hand
+        (3): one mislabelled point does not make a touch.
+    search_radius_m:
+        While in contact, the next frame's anchor is first searched in the box of this
+        half-width around the last anchor (the whole cloud when that finds none). Default 40
+        mm: far more than a finger moves between frames (3 mm at 30 mm/s and 10 Hz) and than
+        the ring's extent around the finger (8 + 10 mm), and it cuts a full-resolution frame's
+        search (10^5 object, 3 x 10^4 hand points) several times.
+    neighbourhood_radius_m:
+        Radius of the sphere N(i) around each anchor (section 5.2). Default 18 mm: it must hold
+        the finger's footprint (8-12 mm) plus the distance the finger moves between the paired
+        frames, within method.md's 15-20 mm.
+    candidate_tolerance_m:
+        Floor of r_c, the tolerance under which a point of N(i) has an "overlapping" point of
+        N(i-1). Default 1 mm (about 1.75 point spacings of the 3D sensor at 1 m).
+    candidate_tolerance_spacings:
+        r_c is at least this many median point spacings of N(i-1), so that a coarser cloud (a
+        reduced-resolution simulation) does not turn sensor jitter into candidates. Default 1.75
+        (method.md: 1.5 to 2 spacings).
+    analysis_spacing_m:
+        Around a region, a cloud denser than this is thinned to one point per cube of this edge
+        before the Laplacian and the posterior. Default 1 mm: at the 3D sensor's full
+        resolution (0.57 mm) a 5 mm Laplacian neighbourhood holds about 240 points, four times
+        what the fit needs, and the stencil's cost grows with it; 1 mm is finer than the thermal
+        camera's 1.3 mm footprint at 1 m, so no temperature detail is lost. 0 disables it.
+    pair_min_distance_m:
+        The candidate region of frame j is found in the first later frame i whose anchor lies
+        at least this far from anchor j: at 60 Hz a finger moves well under a millimetre per
+        frame, and the area it uncovered would be thinner than r_c. Default 10 mm: the finger's
+        half-width, so that the spot under the finger centre at j is uncovered at i.
+    pair_max_gap_s:
+        A pair further apart in time is not formed (the finger stopped or was lifted): 1.0 s.
+    min_candidate_points:
+        Fewer candidate points than this: no contact for that frame (5).
+    prior_sigma_m:
+        Standard deviation of the Gaussian prior in the distance to anchor j (section 5.3).
+        Default 8 mm: the anchor's bias from the occlusion shadow is 8 to 9 mm in the
+        simulated cell (and 9 mm in the paper's Table 2, method 1); method.md's 5 mm pulled the
+        contact points 0.5 mm toward the anchor's side (measured on simulated lines).
+    prior_weight, likelihood_weight:
+        w1 and w2 of Eq. 1. Defaults 0.4 and 0.6: on plastics the trace lasts several seconds
+        and the likelihood is informative (method.md: w1 0.3 to 0.5; raise w1 on metals).
+    likelihood_sharpness:
+        The likelihood is ``exp(-s * z)`` normalised over the region, with z the divergence's
+        robust z-score (median, 1.4826 MAD) in the region (``+z`` of the temperature for method 2).
+        Default 3: a point two spreads below the median is 400 times likelier than the median
+        one, so that the likelihood can outweigh the prior's spread over 5 mm but not the
+        noise of single points.
+    laplacian_radius_m:
+        Radius of the neighbourhood of the surface Laplacian. Default 5 mm: the trace's width
+        sigma0 is 3 to 5 mm, and method.md measured a 5 mm radius to keep 96 % (degree 2) of
+        a 5 mm source's peak; larger radii smooth the ridge.
+    laplacian_method, laplacian_degree:
+        Passed to :func:`thermoteach_app.core.estimator.surface_laplacian`: ``"gfdm"`` of degree
+        2 (exact for quadratics, the least noisy; degree 4 resolves sharper peaks but amplifies
+        the 0.05 K camera noise).
+    cooling_window_s:
+        Method ``spatiotemporal``: the cooling rate of a candidate point is the least-squares
+        slope of its temperature over this long after frame i, and its divergence the mean of
+        the region's Laplacian over the same frames (the same stencil applied to each frame's
+        temperatures of the same pixels). Default 1 s: 11 frames at 10 Hz (the slope's noise
+        falls as n^-1.5, the mean's as n^-0.5), still within the steep part of the decay (-1 to
+        -2 K/s on plastics in the first second). It is also the method's latency.
+    cooling_min_samples:
+        Fewer tracked samples than this leaves the point's cooling rate unknown (z = 0): 3.
+    cooling_weight:
+        Weight of the cooling-rate z-score against the divergence's in the combined score of
+        ``spatiotemporal``. Default 1: both are noisy estimates of the same heat flow.
+    refine_radius_m:
+        Eq. 2's argmax is refined to the posterior-weighted mean of the candidate points within
+        this radius of it (0: the argmax point itself, the paper's literal reading). Default
+        4 mm: within the trace's width sigma0 (3 to 5 mm), where the posterior is still near its
+        peak; on simulated lines it halved the lateral scatter (1.0 to 0.5 mm) against the bare
+        argmax, whose point jumps with the likelihood's noise.
+    normal_radius_m:
+        Radius of the PCA that gives a contact point's surface normal. Default 6 mm: many
+        points (about 350 at 0.57 mm spacing) on a locally flat patch.
+    confidence_radius_m:
+        The confidence of a contact point is the share of the normalised posterior within this
+        distance of it. Default 3 mm: about the finger's contact radius.
+    """
+
+    method: str = "divergence"
+    ring_inner_m: float = 0.003
+    ring_outer_m: float = 0.010
+    touch_threshold_m: float = 0.005
+    min_ring_points: int = 10
+    ring_link_m: float = 0.004
+    min_touch_points: int = 3
+    search_radius_m: float = 0.04
+    neighbourhood_radius_m: float = 0.018
+    candidate_tolerance_m: float = 0.001
+    candidate_tolerance_spacings: float = 1.75
+    analysis_spacing_m: float = 0.001
+    pair_min_distance_m: float = 0.010
+    pair_max_gap_s: float = 1.0
+    min_candidate_points: int = 5
+    prior_sigma_m: float = 0.008
+    prior_weight: float = 0.4
+    likelihood_weight: float = 0.6
+    likelihood_sharpness: float = 3.0
+    laplacian_radius_m: float = 0.005
+    laplacian_method: str = "gfdm"
+    laplacian_degree: int = 2
+    cooling_window_s: float = 1.0
+    cooling_min_samples: int = 3
+    cooling_weight: float = 1.0
+    refine_radius_m: float = 0.004
+    normal_radius_m: float = 0.006
+    confidence_radius_m: float = 0.003
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(
+                f"EstimatorConfig.method must be one of {', '.join(METHODS)}, got {self.method!r}"
+            )
+        positive = (
+            "ring_outer_m",
+            "touch_threshold_m",
+            "ring_link_m",
+            "search_radius_m",
+            "neighbourhood_radius_m",
+            "candidate_tolerance_m",
+            "pair_max_gap_s",
+            "prior_sigma_m",
+            "likelihood_sharpness",
+            "laplacian_radius_m",
+            "cooling_window_s",
+            "normal_radius_m",
+            "confidence_radius_m",
+        )
+        for name in positive:
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and value > 0):
+                raise ValueError(f"EstimatorConfig.{name} must be a positive number, got {value!r}")
+        non_negative = (
+            "ring_inner_m",
+            "candidate_tolerance_spacings",
+            "analysis_spacing_m",
+            "pair_min_distance_m",
+            "prior_weight",
+            "likelihood_weight",
+            "cooling_weight",
+            "refine_radius_m",
+        )
+        for name in non_negative:
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and value >= 0):
+                raise ValueError(f"EstimatorConfig.{name} must be a non-negative number, got {value!r}")
+        if self.ring_inner_m >= self.ring_outer_m:
+            raise ValueError(
+                f"EstimatorConfig.ring_inner_m ({self.ring_inner_m}) must be below ring_outer_m ({self.ring_outer_m})"
+            )
+        if self.prior_weight + self.likelihood_weight <= 0:
+            raise ValueError("EstimatorConfig.prior_weight + likelihood_weight must be positive")
+        for name in (
+            "min_ring_points",
+            "min_touch_points",
+            "min_candidate_points",
+            "cooling_min_samples",
+            "laplacian_degree",
+        ):
+            value = getattr(self, name)
+            if not (isinstance(value, int) and not isinstance(value, bool) and value >= 1):
+                raise ValueError(f"EstimatorConfig.{name} must be a positive integer, got {value!r}")
+        if self.cooling_min_samples < 2:
+            raise ValueError(
+                "EstimatorConfig.cooling_min_samples must be at least 2 (a slope needs two samples)"
+            )
+
+    def replace(self, **changes: Any) -> EstimatorConfig:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The parameters as a JSON-serializable dict (written into the contact path)."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> EstimatorConfig:
+        """Build from a dict such as :meth:`to_dict` wrote; unknown keys are an error naming them."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ValueError(f"EstimatorConfig: unknown parameter(s) {', '.join(unknown)}")
+        return cls(**d)

@@ -1,0 +1,455 @@
+"""The contact estimator as a frame-by-frame state machine (paper modules 2-3).
+
+Feed it each frame's segmented object and hand points with :meth:`ContactEstimator.step`; it
+returns the contact points it could decide so far, and :meth:`ContactEstimator.finish` those
+still waiting at the end of the stream. A contact point belongs to an earlier frame j than the
+one that decided it: the spot under the finger at j can only be observed once the finger has
+moved on (section 5.2).
+
+Frame pairing (ours; the paper pairs consecutive frames i-1 and i, at its unstated frame rate):
+frame j is paired with the first later frame i whose anchor lies at least
+``pair_min_distance_m`` from anchor j, or, when the finger has been lifted, whose hand lies at
+least that far from it. At 60 Hz consecutive frames are under a millimetre apart and the area
+uncovered between them would be thinner than the tolerance r_c.
+
+Per method:
+
+``anchor``
+    The contact point of frame j is its anchor, decided at once.
+``temperature``, ``divergence``
+    Decided at frame i: the candidate region C(j), the prior around anchor j, the likelihood
+    from frame i's temperatures (method 2) or their surface Laplacian (method 3).
+``spatiotemporal``
+    Like ``divergence``, plus the cooling rate dT/dt of each candidate point, tracked by nearest
+    neighbour (static object and sensor) in the frames during ``cooling_window_s`` after i;
+    decided when the window has passed (a latency of ``cooling_window_s``).
+
+Frames without a contact (hovering, no ring, a pair never formed, too few candidates) are gaps.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from thermoteach_app.core.estimator.anchors import Anchor, find_anchor
+from thermoteach_app.core.estimator.candidates import (
+    candidate_mask,
+    sphere_indices,
+    tolerance_for,
+    voxel_subsample,
+)
+from thermoteach_app.core.estimator.config import EstimatorConfig
+from thermoteach_app.core.estimator.regions import (
+    choose_contact,
+    region_likelihood,
+    region_stencil,
+    surface_normal,
+)
+
+
+@dataclass(frozen=True)
+class ContactPoint:
+    """One estimated contact point.
+
+    Attributes
+    ----------
+    frame_index:
+        Index of the frame j it belongs to.
+    time_s:
+        Time of frame j, seconds.
+    position:
+        (3,) float64, metres, sensor frame: an observed object point.
+    normal:
+        (3,) unit surface normal, sensor frame, facing the sensor.
+    confidence:
+        In [0, 1]: share of the posterior near the point (``anchor``: how close the hand came,
+        1 at contact, 0 at the touch threshold).
+    decided_at:
+        Index of the frame i whose observation decided it.
+    """
+
+    frame_index: int
+    time_s: float
+    position: NDArray[np.float64]
+    normal: NDArray[np.float64]
+    confidence: float
+    decided_at: int
+
+
+@dataclass
+class _FrameState:
+    index: int
+    time_s: float
+    anchor: Anchor
+    sphere_points: NDArray[np.float64]
+    paired: bool = False
+    tree: Any = None
+
+    def sphere_tree(self) -> Any:
+        """The k-d tree of ``sphere_points``, built once."""
+        if self.tree is None:
+            self.tree = cKDTree(self.sphere_points)
+        return self.tree
+
+
+@dataclass
+class _Pending:
+    """A region awaiting its cooling-rate samples (method ``spatiotemporal``)."""
+
+    frame: _FrameState
+    decided_at: int
+    decided_time_s: float
+    points: NDArray[np.float64]
+    divergence: NDArray[np.float64]
+    temperature_c: NDArray[np.float64]
+    normal_points: NDArray[np.float64]
+    tolerance_m: float
+    pixels: NDArray[np.int64] | None
+    times: list[float] = field(default_factory=list)
+    samples: list[NDArray[np.float64]] = field(default_factory=list)
+    stencil: Any = None
+    local_pixels: NDArray[np.int64] | None = None
+    divergences: list[NDArray[np.float64]] = field(default_factory=list)
+
+
+def cooling_rates(
+    times_s: NDArray[np.floating], temps_c: NDArray[np.floating], min_samples: int
+) -> NDArray[np.float64]:
+    """Least-squares slope dT/dt (K/s) per point of temperature samples with gaps.
+
+    Parameters
+    ----------
+    times_s:
+        (S,) sample times, seconds.
+    temps_c:
+        (S, K) temperatures, degrees Celsius; NaN where the point was not observed.
+    min_samples:
+        Points with fewer finite samples get NaN.
+
+    Returns
+    -------
+    (K,) float64 slopes in K/s.
+    """
+    t = np.asarray(times_s, dtype=np.float64).reshape(-1, 1)
+    y = np.asarray(temps_c, dtype=np.float64)
+    ok = np.isfinite(y)
+    n = ok.sum(axis=0)
+    tt = np.where(ok, t, 0.0)
+    yy = np.where(ok, y, 0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        tm = tt.sum(axis=0) / n
+        ym = yy.sum(axis=0) / n
+        dt = np.where(ok, t - tm, 0.0)
+        num = (dt * np.where(ok, y - ym, 0.0)).sum(axis=0)
+        den = (dt * dt).sum(axis=0)
+        slope = num / den
+    slope[(n < min_samples) | ~(den > 0)] = np.nan
+    return slope
+
+
+class ContactEstimator:
+    """Frame-by-frame contact estimation for one stream (one instance per stroke or recording).
+
+    Parameters
+    ----------
+    config:
+        The estimator's parameters (method included).
+    """
+
+    def __init__(self, config: EstimatorConfig | None = None) -> None:
+        self.config = config or EstimatorConfig()
+        self._history: list[_FrameState] = []
+        self._pending: list[_Pending] = []
+        self._last_time: float | None = None
+        self._last_anchor: Anchor | None = None
+
+    # ------------------------------------------------------------------ public
+    def step(
+        self,
+        frame_index: int,
+        time_s: float,
+        object_points: NDArray[np.floating],
+        object_temperature_c: NDArray[np.floating],
+        hand_points: NDArray[np.floating],
+        object_pixels: NDArray[np.integer] | None = None,
+    ) -> list[ContactPoint]:
+        """Process one frame; returns the contact points decided by it (oldest first).
+
+        Parameters
+        ----------
+        frame_index, time_s:
+            The frame's index and time (seconds, strictly increasing).
+        object_points:
+            (N, 3) object points with a valid temperature, metres, sensor frame.
+        object_temperature_c:
+            (N,) their temperatures, degrees Celsius, finite.
+        hand_points:
+            (M, 3) hand points, metres, sensor frame (M may be 0).
+        object_pixels:
+            Optional (N,) flat depth-pixel index of each object point
+            (:attr:`FusedCloud.pixel_index`). With a static sensor and object a pixel keeps
+            seeing the same surface spot, so method ``spatiotemporal`` follows a point's
+            temperature by its pixel; without them it matches by nearest neighbour within r_c,
+            which on the trace's steep flanks (about 1 K/mm) adds the cloud's jitter to the
+            temperature samples.
+        """
+        obj = np.asarray(object_points, dtype=np.float64).reshape(-1, 3)
+        temp = np.asarray(object_temperature_c, dtype=np.float64).reshape(-1)
+        hand = np.asarray(hand_points, dtype=np.float64).reshape(-1, 3)
+        if temp.shape[0] != obj.shape[0]:
+            raise ValueError(
+                f"object_temperature_c has {temp.shape[0]} values for {obj.shape[0]} object points"
+            )
+        pix = None if object_pixels is None else np.asarray(object_pixels, dtype=np.int64).reshape(-1)
+        if pix is not None and pix.shape[0] != obj.shape[0]:
+            raise ValueError(f"object_pixels has {pix.shape[0]} entries for {obj.shape[0]} object points")
+        if not np.all(np.isfinite(temp)):
+            raise ValueError("object_temperature_c must be finite (pass only thermally valid object points)")
+        if self._last_time is not None and not time_s > self._last_time:
+            raise ValueError(f"frame {frame_index}: time {time_s} s does not follow {self._last_time} s")
+        self._last_time = float(time_s)
+        cfg = self.config
+        out: list[ContactPoint] = []
+        if cfg.method == "spatiotemporal":
+            self._sample_pending(time_s, obj, temp, pix)
+            out += self._finalize_pending(time_s)
+        kw = dict(
+            ring_inner_m=cfg.ring_inner_m,
+            ring_outer_m=cfg.ring_outer_m,
+            touch_threshold_m=cfg.touch_threshold_m,
+            min_ring_points=cfg.min_ring_points,
+            ring_link_m=cfg.ring_link_m,
+            min_touch_points=cfg.min_touch_points,
+        )
+        anchor = None
+        if self._last_anchor is not None:
+            # search near the last anchor first: the finger moved a few millimetres at most
+            anchor = find_anchor(
+                obj, hand, near=self._last_anchor.position, near_radius_m=cfg.search_radius_m, **kw
+            )
+        if anchor is None:
+            anchor = find_anchor(obj, hand, **kw)
+        self._last_anchor = anchor
+        if cfg.method == "anchor":
+            if anchor is not None:
+                cp = self._anchor_contact(frame_index, time_s, anchor, obj)
+                if cp is not None:
+                    out.append(cp)
+            return out
+        self._history = [h for h in self._history if time_s - h.time_s <= cfg.pair_max_gap_s and not h.paired]
+        hand_tree = None
+        for prev in self._history:
+            if anchor is not None:
+                away = float(np.linalg.norm(anchor.position - prev.anchor.position))
+            elif len(hand):
+                # lifted: how far the hand is from the spot (built only when needed: 10^4 points)
+                if hand_tree is None:
+                    hand_tree = cKDTree(hand)
+                away = float(hand_tree.query(prev.anchor.position, k=1)[0])
+            else:
+                away = np.inf
+            if away >= cfg.pair_min_distance_m:
+                prev.paired = True
+                cp = self._decide(prev, frame_index, time_s, obj, temp, pix)
+                if cp is not None:
+                    out.append(cp)
+        if anchor is not None:
+            idx = sphere_indices(obj, anchor.position, cfg.neighbourhood_radius_m)
+            self._history.append(_FrameState(frame_index, float(time_s), anchor, obj[idx]))
+        return out
+
+    def finish(self) -> list[ContactPoint]:
+        """Decide what is still pending at the end of the stream (with the samples it has)."""
+        out = self._finalize_pending(np.inf)
+        self._history = []
+        return out
+
+    # ------------------------------------------------------------------ internals
+    def _anchor_contact(
+        self, index: int, time_s: float, anchor: Anchor, obj: NDArray[np.float64]
+    ) -> ContactPoint | None:
+        cfg = self.config
+        obj = obj[sphere_indices(obj, anchor.position, cfg.neighbourhood_radius_m)]
+        # the anchor lies amid the finger's hidden footprint: widen the patch until it holds points
+        radius = cfg.normal_radius_m
+        n = surface_normal(obj, anchor.position, radius)
+        while n is None and radius < cfg.neighbourhood_radius_m:
+            radius *= 2
+            n = surface_normal(obj, anchor.position, radius)
+        if n is None:
+            return None
+        conf = float(np.clip(1.0 - anchor.touch_distance_m / cfg.touch_threshold_m, 0.0, 1.0))
+        return ContactPoint(index, float(time_s), anchor.position.copy(), n, conf, index)
+
+    def _region(
+        self, prev: _FrameState, obj: NDArray[np.float64]
+    ) -> tuple[NDArray[np.intp], NDArray[np.intp], float] | None:
+        """Local cloud indices (region plus Laplacian margin), region positions in it, and r_c."""
+        cfg = self.config
+        r_c = tolerance_for(
+            prev.sphere_points,
+            cfg.candidate_tolerance_m,
+            cfg.candidate_tolerance_spacings,
+            tree=prev.sphere_tree(),
+        )
+        if r_c >= cfg.neighbourhood_radius_m:
+            return None
+        local = sphere_indices(obj, prev.anchor.position, cfg.neighbourhood_radius_m + cfg.laplacian_radius_m)
+        if cfg.analysis_spacing_m > 0 and r_c < cfg.candidate_tolerance_spacings * cfg.analysis_spacing_m:
+            # a cloud denser than the analysis spacing (the sensor's full resolution): thin it
+            local = local[voxel_subsample(obj[local], cfg.analysis_spacing_m)]
+        if len(local) == 0:
+            return None
+        mask = candidate_mask(
+            obj[local],
+            prev.sphere_points,
+            prev.anchor.position,
+            radius_m=cfg.neighbourhood_radius_m,
+            tolerance_m=r_c,
+            previous_tree=prev.sphere_tree(),
+        )
+        region = np.flatnonzero(mask)
+        if len(region) < cfg.min_candidate_points:
+            return None
+        return local, region, r_c
+
+    def _decide(
+        self,
+        prev: _FrameState,
+        index: int,
+        time_s: float,
+        obj: NDArray[np.float64],
+        temp: NDArray[np.float64],
+        pix: NDArray[np.int64] | None,
+    ) -> ContactPoint | None:
+        cfg = self.config
+        found = self._region(prev, obj)
+        if found is None:
+            return None
+        local, region, r_c = found
+        lp, lt = obj[local], temp[local]
+        pts, tc = lp[region], lt[region]
+        divergence = None
+        stencil = None
+        if cfg.method in ("divergence", "spatiotemporal"):
+            stencil = region_stencil(lp, region, cfg)
+            divergence = stencil.apply(lt)
+            if not np.isfinite(divergence).any():
+                return None
+        if cfg.method == "spatiotemporal":
+            assert divergence is not None
+            self._pending.append(
+                _Pending(
+                    prev,
+                    index,
+                    float(time_s),
+                    pts,
+                    divergence,
+                    tc,
+                    lp,
+                    r_c,
+                    None if pix is None else pix[local][region],
+                    [float(time_s)],
+                    [tc.copy()],
+                    stencil,
+                    None if pix is None else pix[local],
+                    [divergence],
+                )
+            )
+            return None
+        lik = region_likelihood(cfg.method, tc, divergence, None, cfg)
+        return self._select(prev, index, pts, lik, lp)
+
+    def _select(
+        self,
+        prev: _FrameState,
+        decided_at: int,
+        pts: NDArray[np.float64],
+        likelihood: NDArray[np.float64],
+        normal_points: NDArray[np.float64],
+    ) -> ContactPoint | None:
+        cfg = self.config
+        sel = choose_contact(pts, prev.anchor.position, likelihood, cfg)
+        if sel is None:
+            return None
+        pos = sel.position
+        n = surface_normal(normal_points, pos, cfg.normal_radius_m)
+        if n is None:
+            return None
+        return ContactPoint(prev.index, prev.time_s, pos.copy(), n, sel.confidence, decided_at)
+
+    def _sample_pending(
+        self,
+        time_s: float,
+        obj: NDArray[np.float64],
+        temp: NDArray[np.float64],
+        pix: NDArray[np.int64] | None,
+    ) -> None:
+        """Add this frame's temperature of every pending region's points (same pixel, else nearest neighbour)."""
+        if not self._pending:
+            return
+        if pix is not None and all(p.pixels is not None for p in self._pending):
+            order = np.argsort(pix)
+            sorted_pix = pix[order]
+
+            def lookup(pixels: NDArray[np.int64]) -> NDArray[np.float64]:
+                out = np.full(len(pixels), np.nan)
+                if len(sorted_pix):
+                    j = np.clip(np.searchsorted(sorted_pix, pixels), 0, len(sorted_pix) - 1)
+                    hit = sorted_pix[j] == pixels
+                    out[hit] = temp[order[j[hit]]]
+                return out
+
+            for p in self._pending:
+                assert p.pixels is not None
+                p.times.append(float(time_s))
+                p.samples.append(lookup(p.pixels))
+                if p.stencil is not None and p.local_pixels is not None:
+                    # the region's stencil (fixed geometry) on this frame's temperatures of the
+                    # same pixels: the Laplacian followed in time (NaN where a neighbour is hidden)
+                    p.divergences.append(p.stencil.apply(lookup(p.local_pixels)))
+            return
+        if len(obj) == 0:
+            return
+        allpts = np.concatenate([p.points for p in self._pending])
+        tol = max(p.tolerance_m for p in self._pending)
+        lo, hi = allpts.min(axis=0) - tol, allpts.max(axis=0) + tol
+        near = np.flatnonzero(np.all((obj >= lo) & (obj <= hi), axis=1))
+        if len(near) == 0:
+            for p in self._pending:
+                p.times.append(float(time_s))
+                p.samples.append(np.full(len(p.points), np.nan))
+            return
+        tree = cKDTree(obj[near])
+        for p in self._pending:
+            d, j = tree.query(p.points, k=1, distance_upper_bound=p.tolerance_m)
+            ok = np.isfinite(d)
+            s = np.full(len(p.points), np.nan)
+            s[ok] = temp[near[j[ok]]]
+            p.times.append(float(time_s))
+            p.samples.append(s)
+
+    def _finalize_pending(self, time_s: float) -> list[ContactPoint]:
+        cfg = self.config
+        out: list[ContactPoint] = []
+        keep: list[_Pending] = []
+        for p in self._pending:
+            if time_s - p.decided_time_s < cfg.cooling_window_s:
+                keep.append(p)
+                continue
+            rates = cooling_rates(np.array(p.times), np.array(p.samples), cfg.cooling_min_samples)
+            with np.errstate(invalid="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns: unresolved points
+                divergence = np.nanmean(np.array(p.divergences), axis=0)
+            lik = region_likelihood("spatiotemporal", p.temperature_c, divergence, rates, cfg)
+            cp = self._select(p.frame, p.decided_at, p.points, lik, p.normal_points)
+            if cp is not None:
+                out.append(cp)
+        self._pending = keep
+        return out

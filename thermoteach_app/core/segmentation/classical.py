@@ -1,0 +1,231 @@
+"""Classical hand/object segmentation from temperature, colour and geometry.
+
+Cues (each alone fails somewhere, together they hold on the simulated cell):
+
+* Geometry: the sensor and the object are static, so every depth pixel has a background range
+  (the farthest range the pixel has shown so far: the hand only ever comes *in front* of the
+  surface). A point well in front of it (``height_far_m``) is hand whatever its colour.
+* Colour: skin in YCrCb (Cr 135-180, Cb 80-130, not too dark), a classic skin-tone box. Wood is
+  skin-coloured too, so colour is only trusted together with another cue.
+* Temperature: skin shows about 33 C; the hottest trace (skin on wood: about 30.6 C, on ABS
+  29.5 C) stays below ``skin_min_c``.
+
+A point is hand if it is far in front of the background, or slightly in front of it
+(``height_near_m``, above the depth noise) and skin-coloured or warm, or skin-coloured and warm.
+Isolated hand points (depth outliers) are dropped; then the hand grows through the points
+that are skin-coloured, warm or in front of the background and linked to it by steps of at most
+``grow_radius_m``: pixels the forearm covers in every frame have no background yet, and the
+thermal camera does not see half of the hand (or sees past its edges). A skin-coloured object
+(wood) defeats this growth (the hand would swallow the object): use another segmentation
+there (``truth`` in simulation, the learned one on real data).
+Everything else with a valid depth is object (the classical method does not tell the object
+from the table; the estimator only looks near the finger).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from thermoteach_app.core.frames import FusedCloud, Label
+
+
+@dataclass(frozen=True)
+class ClassicalSegmentationConfig:
+    """Thresholds of the classical segmentation.
+
+    Attributes
+    ----------
+    skin_min_c:
+        Apparent temperature above which a point may be skin, degrees Celsius. Default 31.5 C:
+        between the hottest residual trace of a 33 C finger (30.6 C on wood) and the skin itself.
+    cr_range, cb_range:
+        Skin box in YCrCb (8-bit, ITU-R BT.601): Cr 135-180, Cb 80-130 covers light to dark
+        skin tones under white light.
+    min_luma:
+        Darker pixels carry no usable chroma: Y below 40 is never skin-coloured.
+    height_far_m:
+        A point this far in front of the background surface (along its ray) is hand. Default
+        8 mm: a finger is 15 to 20 mm thick, the depth noise is 0.15 mm.
+    height_near_m:
+        A point at least this far in front of the background is hand if it is skin-coloured or
+        warm. Default 1.5 mm: ten times the depth noise; a flat trace has zero height.
+    grow_radius_m:
+        The hand grows through skin-coloured or raised points linked to it by steps of at most
+        this: 3 mm (2.6 point spacings at half resolution, 1.3 at quarter resolution).
+    denoise_radius_m, min_hand_neighbours:
+        A hand point with fewer than this many other hand points within the radius is noise
+        (a depth outlier far away on the table) and goes back to object: 4 mm and 4 (a finger
+        is 16 mm wide; even a quarter-resolution cloud, 2.3 mm spacing, has about 9 points in
+        that disc).
+    """
+
+    skin_min_c: float = 31.5
+    cr_range: tuple[float, float] = (135.0, 180.0)
+    cb_range: tuple[float, float] = (80.0, 130.0)
+    min_luma: float = 40.0
+    height_far_m: float = 0.008
+    height_near_m: float = 0.0015
+    grow_radius_m: float = 0.003
+    denoise_radius_m: float = 0.004
+    min_hand_neighbours: int = 4
+
+    def __post_init__(self) -> None:
+        if not 0 < self.height_near_m < self.height_far_m:
+            raise ValueError(
+                f"ClassicalSegmentationConfig: need 0 < height_near_m < height_far_m, got "
+                f"{self.height_near_m}, {self.height_far_m}"
+            )
+        for name in ("cr_range", "cb_range"):
+            lo, hi = getattr(self, name)
+            if not lo < hi:
+                raise ValueError(f"ClassicalSegmentationConfig.{name} must be (low, high), got {(lo, hi)}")
+
+
+def skin_colour_mask(
+    rgb: NDArray[np.uint8],
+    cr_range: tuple[float, float] = (135.0, 180.0),
+    cb_range: tuple[float, float] = (80.0, 130.0),
+    min_luma: float = 40.0,
+) -> NDArray[np.bool_]:
+    """Which colours are skin-toned: a box in YCrCb (BT.601, 8-bit).
+
+    Parameters
+    ----------
+    rgb:
+        (N, 3) uint8 colours, RGB order.
+
+    Returns
+    -------
+    (N,) bool.
+    """
+    c = np.asarray(rgb, dtype=np.float64).reshape(-1, 3)
+    y = 0.299 * c[:, 0] + 0.587 * c[:, 1] + 0.114 * c[:, 2]
+    cr = (c[:, 0] - y) * 0.713 + 128.0
+    cb = (c[:, 2] - y) * 0.564 + 128.0
+    return (
+        (y >= min_luma)
+        & (cr >= cr_range[0])
+        & (cr <= cr_range[1])
+        & (cb >= cb_range[0])
+        & (cb <= cb_range[1])
+    )
+
+
+class BackgroundModel:
+    """Per depth pixel, the farthest range (distance from the sensor, metres) seen so far.
+
+    Valid for a static sensor and object: a hand can only shorten a pixel's range. Pixels not
+    seen yet have no background (NaN).
+    """
+
+    def __init__(self) -> None:
+        self._range = np.full(0, np.nan)
+
+    def _ensure_size(self, n: int) -> None:
+        if n > self._range.size:
+            grown = np.full(max(n, 2 * self._range.size), np.nan)
+            grown[: self._range.size] = self._range
+            self._range = grown
+
+    def height(self, cloud: FusedCloud) -> NDArray[np.float64]:
+        """(N,) how far each point lies in front of the background along its ray, metres (NaN: unknown)."""
+        if len(cloud) == 0:
+            return np.empty(0)
+        self._ensure_size(int(cloud.pixel_index.max()) + 1)
+        return self._range[cloud.pixel_index] - np.linalg.norm(cloud.xyz, axis=1)
+
+    def update(self, cloud: FusedCloud) -> None:
+        """Fold a frame's ranges into the model (keeps the farthest per pixel)."""
+        if len(cloud) == 0:
+            return
+        self._ensure_size(int(cloud.pixel_index.max()) + 1)
+        r = np.linalg.norm(cloud.xyz, axis=1)
+        cur = self._range[cloud.pixel_index]
+        self._range[cloud.pixel_index] = np.where(np.isfinite(cur), np.maximum(cur, r), r)
+
+
+class ClassicalSegmenter:
+    """Classical segmentation of one stream; keeps the stream's background model.
+
+    Call it on each frame's cloud in order: ``labels = segmenter(cloud)``.
+    """
+
+    def __init__(self, config: ClassicalSegmentationConfig | None = None) -> None:
+        self.config = config or ClassicalSegmentationConfig()
+        self.background = BackgroundModel()
+
+    def __call__(self, cloud: FusedCloud) -> NDArray[np.int8]:
+        cfg = self.config
+        n = len(cloud)
+        labels = np.full(n, int(Label.OBJECT), dtype=np.int8)
+        if n == 0:
+            return labels
+        self.background.update(cloud)
+        height = self.background.height(cloud)
+        known = np.isfinite(height)
+        far = known & (height >= cfg.height_far_m)
+        near = known & (height >= cfg.height_near_m)
+        skin = cloud.rgb_valid & skin_colour_mask(cloud.rgb, cfg.cr_range, cfg.cb_range, cfg.min_luma)
+        with np.errstate(invalid="ignore"):
+            warm = cloud.thermal_valid & (cloud.temperature_c >= cfg.skin_min_c)
+        hand = far | (near & (skin | warm)) | (skin & warm)
+        hand = _denoise(cloud.xyz, hand, cfg.denoise_radius_m, cfg.min_hand_neighbours)
+        grow_through = skin | warm | near
+        hand = _grow(cloud.xyz, hand, grow_through, cfg.grow_radius_m, far)
+        labels[hand] = int(Label.HAND)
+        return labels
+
+
+def _denoise(
+    xyz: NDArray[np.float64], hand: NDArray[np.bool_], radius_m: float, min_neighbours: int
+) -> NDArray[np.bool_]:
+    """Drop hand points with fewer than ``min_neighbours`` other hand points within ``radius_m``."""
+    from scipy.spatial import cKDTree
+
+    idx = np.flatnonzero(hand)
+    if len(idx) == 0:
+        return hand
+    counts = cKDTree(xyz[idx]).query_ball_point(xyz[idx], radius_m, return_length=True) - 1
+    out = hand.copy()
+    out[idx[counts < min_neighbours]] = False
+    return out
+
+
+def _grow(
+    xyz: NDArray[np.float64],
+    seed: NDArray[np.bool_],
+    allowed: NDArray[np.bool_],
+    radius_m: float,
+    raised: NDArray[np.bool_],
+) -> NDArray[np.bool_]:
+    """Grow ``seed`` through the ``allowed`` points linked to it by steps of at most ``radius_m``.
+
+    One connected-components pass over the graph of seed and allowed points (3D, metres). Only
+    components holding a ``raised`` point (far in front of the background) are hand: a "hand"
+    lying flat in a static surface is a phantom (the hand's colour and heat seen by the offset
+    cameras on the table where the 3D sensor has no depth for the hand), and while the
+    background is not yet known (the first frames) no hand is reported at all.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    idx = np.flatnonzero(seed | allowed)
+    n_seed = int(seed.sum())
+    if n_seed == 0:
+        return seed
+    pairs = cKDTree(xyz[idx]).query_pairs(radius_m, output_type="ndarray")
+    n = len(idx)
+    graph = coo_matrix((np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, comp = connected_components(graph, directed=False)
+    k = int(comp.max()) + 1
+    seeded = np.zeros(k, dtype=bool)
+    seeded[comp[seed[idx]]] = True
+    lifted = np.zeros(k, dtype=bool)
+    lifted[comp[raised[idx]]] = True
+    out = np.zeros_like(seed)
+    out[idx[(seeded & lifted)[comp]]] = True
+    return out
