@@ -22,8 +22,10 @@ def test_rgb_and_thermal_corners_match_the_true_projection(small_rig, board, few
             small_rig.thermal_camera, small_rig.T_thermal_sensor @ v.T_sensor_board, board
         )
         # board order is right (a half turn would give errors of hundreds of px) and sub-pixel
-        assert np.sqrt(np.mean(np.sum(e_rgb**2, 1))) < 0.25  # squares only 11 px wide at this scale
-        assert np.sqrt(np.mean(np.sum(e_th**2, 1))) < 0.15
+        # measured at most 0.038 px (RGB, squares 11 px wide) and 0.039 px (thermal) with the
+        # saddle refinement; SB's corners alone reached 0.16 and 0.066 px on these views
+        assert np.sqrt(np.mean(np.sum(e_rgb**2, 1))) < 0.06
+        assert np.sqrt(np.mean(np.sum(e_th**2, 1))) < 0.06
 
 
 def test_half_turned_image_keeps_the_board_order(few_views, board):

@@ -17,8 +17,9 @@ def test_simulated_session_against_the_true_rig(computed_session, name):
     assert abs(cam.fx / true_cam.fx - 1) < 0.005 and abs(cam.fy / true_cam.fy - 1) < 0.005
     est = res.refined[name].T_ref_cam
     assert rotation_angle_deg(est, true_t) < 0.1
-    # Target 1 mm; measured 0.3 to 1.7 mm on these 24-view sessions (see docs/calibration.md).
-    assert np.linalg.norm(est.translation - true_t.translation) < 2.5e-3
+    # Issue target 1 mm; measured 0.05 to 0.27 mm (seeds 0 to 2) since the saddle-point corner
+    # refinement (docs/calibration.md); with SB's corners alone it was 1.0 to 1.6 mm.
+    assert np.linalg.norm(est.translation - true_t.translation) < 1e-3
     assert res.refined[name].rms_cam_px < 0.3
     assert res.intrinsics[name].rejected == {}
 

@@ -1,7 +1,7 @@
 """Calibration of the RGB, thermal and 3D sensors and of the robot base (Qt-free back end).
 
-Steps: board detection (:mod:`.detect`, :mod:`.board3d`), intrinsics (:mod:`.intrinsics`),
-extrinsics relative to the 3D sensor (:mod:`.extrinsics`), robot base registration
+Steps: board detection (:mod:`.detect`, :mod:`.board3d`, sub-pixel corners :mod:`.subpixel`),
+intrinsics (:mod:`.intrinsics`), extrinsics relative to the 3D sensor (:mod:`.extrinsics`), robot base registration
 (:mod:`.robot_registration`), the session a wizard drives (:mod:`.session`) and the
 calibration file (:mod:`.calibration_file`).
 """

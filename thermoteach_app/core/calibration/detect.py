@@ -4,8 +4,9 @@ Preprocessing (method notes, "Calibration with the copper-plastic chessboard"): 
 stretch to 8 bit, optional removal of a slow heating gradient, CLAHE (clip 2, 8 x 8 tiles),
 polarity chosen automatically (the board's plastic frame must come out bright) and inverted
 when the first try fails; ``findChessboardCornersSB`` (NORMALIZE, EXHAUSTIVE, ACCURACY), falling
-back to ``findChessboardCorners`` (adaptive threshold) plus ``cornerSubPix``. A failed view gets
-a reason a technician can act on.
+back to ``findChessboardCorners`` (adaptive threshold) plus ``cornerSubPix``; then every corner
+is refined by a saddle-point fit on the source image (``subpixel.refine_saddle``: removes the
+detectors' square-size-dependent scale bias). A failed view gets a reason a technician can act on.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from thermoteach_app.core.calibration.board import ChessboardModel
+from thermoteach_app.core.calibration.subpixel import refine_saddle
 
 OK = "ok"
 NOT_FOUND = "not_found"
@@ -56,6 +58,11 @@ class DetectionConfig:
     max_edge_width_px:
         A failed view whose sharpest edges are wider than this is reported as blurred. Default
         4 px (a sharp edge is 1 to 2 px wide).
+    refine:
+        ``"saddle"`` (default): the detector's corners are refined by a saddle-point fit on the
+        source image (``subpixel.refine_saddle``); ``"none"`` keeps them. Reason: SB's corners
+        carry a square-size-dependent scale bias that became 0.15 to 0.2 % of focal length
+        and 1.5 to 2 mm of extrinsic translation (see ``subpixel``).
     """
 
     percentiles: tuple[float, float] = (1.0, 99.0)
@@ -65,6 +72,11 @@ class DetectionConfig:
     clahe_tiles: int = 8
     min_thermal_contrast_k: float = 2.0
     max_edge_width_px: float = 4.0
+    refine: str = "saddle"
+
+    def __post_init__(self) -> None:
+        if self.refine not in ("saddle", "none"):
+            raise ValueError(f"DetectionConfig.refine must be 'saddle' or 'none', got {self.refine!r}")
 
 
 @dataclass
@@ -261,8 +273,13 @@ def _touches_border(img8: NDArray[np.uint8]) -> bool:
 
 
 def _detect_8bit(
-    img8: NDArray[np.uint8], board: ChessboardModel, cfg: DetectionConfig, size: tuple[int, int]
+    img8: NDArray[np.uint8],
+    board: ChessboardModel,
+    cfg: DetectionConfig,
+    size: tuple[int, int],
+    source: NDArray | None = None,
 ) -> Detection:
+    """Detect in the 8-bit stretch ``img8``; refine the corners on ``source`` (H, W) (default ``img8``)."""
     # The plastic frame (quiet zone) must be bright: a board on a dark background leaves the
     # median dark. Try the likelier polarity first.
     inverted_first = float(np.median(img8)) > 127.5
@@ -273,7 +290,13 @@ def _detect_8bit(
             if corners is not None:
                 polarity = "inverted" if inverted else "normal"
                 method = f"{detector}/{prep}"
-                return Detection(canonical_order(corners, im_p, board), OK, "", size, polarity, method)
+                corners = canonical_order(corners, im_p, board)
+                if cfg.refine == "saddle":
+                    # The source keeps the full radiometric/grey resolution; NaN pixels would spread.
+                    src = img8 if source is None or not np.all(np.isfinite(source)) else source
+                    corners = refine_saddle(src, corners, board.cols, board.rows)
+                    method += "+saddle"
+                return Detection(corners, OK, "", size, polarity, method)
     plain = 255 - img8 if inverted_first else img8
     if _touches_border(plain):
         return Detection(None, OUTSIDE, ADVICE[OUTSIDE], size)
@@ -290,7 +313,7 @@ def detect_rgb(image: NDArray, board: ChessboardModel, cfg: DetectionConfig | No
     cfg = cfg or DetectionConfig()
     grey = _grey(np.asarray(image))
     size = (int(grey.shape[1]), int(grey.shape[0]))
-    return _detect_8bit(to_uint8(grey, cfg), board, cfg, size)
+    return _detect_8bit(to_uint8(grey, cfg), board, cfg, size, grey)
 
 
 def thermal_contrast_k(thermal_c: NDArray) -> float:
@@ -316,4 +339,4 @@ def detect_thermal(
     if contrast < cfg.min_thermal_contrast_k:
         reason = ADVICE[TOO_COLD].format(contrast=contrast, limit=cfg.min_thermal_contrast_k)
         return Detection(None, TOO_COLD, reason, size)
-    return _detect_8bit(to_uint8(t, cfg, cfg.remove_gradient), board, cfg, size)
+    return _detect_8bit(to_uint8(t, cfg, cfg.remove_gradient), board, cfg, size, t)
