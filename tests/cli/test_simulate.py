@@ -95,3 +95,54 @@ def test_simulate_calibration_session_then_calibrate_rig(tmp_path, capsys):
     T = read_calibration(tmp_path / "robot.yaml").transforms["T_base_sensor"]
     # 0.1 mm touch noise: the registered sensor pose is within 0.5 mm of the simulator's truth
     assert np.linalg.norm(T.translation - truth.T_base_sensor.translation) < 0.5e-3
+
+
+def test_simulate_with_an_estimated_calibration(tmp_path, capsys):
+    """A recording made with a calibration carries it; fusion then runs on the estimated rig."""
+    session = tmp_path / "calib"
+    assert (
+        main(["simulate", "--calibration-session", "--views", "12", "--seed", "2", "--out", str(session)])
+        == 0
+    )
+    assert main(["calibrate", "rig", str(session), "--out", str(tmp_path / "rig.yaml")]) == 0
+    from thermoteach_app.core.calibration.calibration_file import load_rig
+    from thermoteach_app.core.frames import Rig
+
+    estimated = load_rig(tmp_path / "rig.yaml")
+    # the session renders at half resolution: record at the same resolution
+    out = tmp_path / "rec"
+    rc = main(
+        [
+            "simulate",
+            "--seconds",
+            "0.3",
+            "--resolution-scale",
+            "0.5",
+            "--calibration",
+            str(tmp_path / "rig.yaml"),
+            "--out",
+            str(out),
+        ]
+    )
+    assert rc == 0, capsys.readouterr().err
+    rec = Recording.open(out)
+    np.testing.assert_allclose(rec.rig.T_sensor_thermal.matrix, estimated.T_sensor_thermal.matrix)
+    true_rig = Rig.from_dict(rec.metadata["sensor"]["true_rig"])
+    # estimated and true rig differ, but by less than the calibration targets (1 mm)
+    d = np.linalg.norm(rec.rig.T_sensor_thermal.translation - true_rig.T_sensor_thermal.translation)
+    assert 0 < d < 1e-3
+    # a calibration at another resolution is refused with one clear line
+    rc = main(
+        [
+            "simulate",
+            "--seconds",
+            "0.3",
+            "--resolution-scale",
+            "0.25",
+            "--calibration",
+            str(tmp_path / "rig.yaml"),
+            "--out",
+            str(tmp_path / "rec2"),
+        ]
+    )
+    assert rc == 2 and "sensor delivers" in capsys.readouterr().err

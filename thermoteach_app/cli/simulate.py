@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from thermoteach_app.core.sensors.base import Sensor
 from thermoteach_app.errors import ThermoTeachError
 
 
@@ -62,6 +63,14 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="scale of the 3D sensor's and RGB camera's resolution, for quick trials (default: 1.0)",
     )
     p.add_argument(
+        "--calibration",
+        type=Path,
+        default=None,
+        metavar="FILE.yaml",
+        help="write this rig calibration (from 'thermoteach calibrate rig') into the recording instead of "
+        "the simulator's true rig, so that fusion runs on an estimated calibration as on a real cell",
+    )
+    p.add_argument(
         "--calibration-session",
         action="store_true",
         help="write a simulated calibration session (chessboard views and robot touch points) instead of a stroke",
@@ -104,10 +113,21 @@ def run(args: argparse.Namespace) -> int:
         cell = SimulatedCell(config)
     except ValueError as exc:
         raise SimulateError(str(exc)) from None
+    sensor: Sensor = cell
+    if args.calibration is not None:
+        from thermoteach_app.core.calibration.calibration_file import load_rig
+        from thermoteach_app.core.sensors.calibrated import CalibratedSensor
+
+        rig = load_rig(args.calibration)  # a bad file raises an error naming it
+        try:
+            sensor = CalibratedSensor(cell, rig, calibration_source=str(args.calibration))
+        except ValueError as exc:
+            cell.close()
+            raise SimulateError(str(exc)) from None
     bar = _progress_bar(cell.n_frames)
     try:
         record(
-            cell,
+            sensor,
             args.out,
             overwrite=args.overwrite,
             progress=(lambda done, total: bar.update(1)) if bar is not None else None,
