@@ -19,6 +19,7 @@ from thermoteach_app.errors import ThermoTeachError
 #: Subcommand modules, in the order ``--help`` lists them.
 COMMAND_MODULES: tuple[str, ...] = (
     "thermoteach_app.cli.simulate",
+    "thermoteach_app.cli.record",
     "thermoteach_app.cli.info",
     "thermoteach_app.cli.process",
     "thermoteach_app.cli.robot",

@@ -4,6 +4,7 @@ Usage::
 
     thermoteach-app                          # the simulated teaching cell, looping
     thermoteach-app --recording DIR          # replay a recording folder instead
+    thermoteach-app --config devices.toml    # the sensor of a device configuration (docs/devices.md)
     thermoteach-app --screenshot shot.png --quit-after 5    # headless screenshot, then quit
 
 Exit codes: 0 ok; 2 (headless runs) the source could not be opened or the screenshot not written.
@@ -17,7 +18,13 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from thermoteach_app import __version__
-from thermoteach_app.ui.sources import LIVE_VIEW_SCALE, SourceSpec, open_recording, open_simulated_cell
+from thermoteach_app.ui.sources import (
+    LIVE_VIEW_SCALE,
+    SourceSpec,
+    open_device_config,
+    open_recording,
+    open_simulated_cell,
+)
 
 PROG = "thermoteach-app"
 #: Seconds before the screenshot when ``--screenshot`` is given without ``--quit-after``:
@@ -29,8 +36,15 @@ def build_parser() -> argparse.ArgumentParser:
     """The command-line options of the app."""
     p = argparse.ArgumentParser(prog=PROG, description="ThermoTeach operator window (live RGB-D-T view).")
     p.add_argument("--version", action="version", version=f"{PROG} {__version__}")
-    p.add_argument(
+    source = p.add_mutually_exclusive_group()
+    source.add_argument(
         "--recording", type=Path, metavar="DIR", help="replay this recording folder instead of the simulator"
+    )
+    source.add_argument(
+        "--config",
+        type=Path,
+        metavar="FILE.toml",
+        help="open the sensor of this device configuration (simulated, replay or real; docs/devices.md)",
     )
     p.add_argument("--no-loop", action="store_true", help="play a recording once instead of looping it")
     p.add_argument(
@@ -77,7 +91,7 @@ def _positive_float(text: str) -> float:
 
 
 def make_default_sensor(args: argparse.Namespace) -> SourceSpec:
-    """The source the app starts on: the recording of ``--recording``, else the simulated cell (looping).
+    """The source the app starts on: ``--recording``, else ``--config``'s sensor, else the simulated cell (looping).
 
     Raises
     ------
@@ -86,12 +100,18 @@ def make_default_sensor(args: argparse.Namespace) -> SourceSpec:
     """
     if args.recording is not None:
         return open_recording(args.recording, loop=not args.no_loop)
+    if getattr(args, "config", None) is not None:
+        return open_device_config(args.config)
     return open_simulated_cell(args.object_name, args.stroke, args.fps, args.scale)
 
 
 def describe_default_source(args: argparse.Namespace) -> str:
     """What :func:`make_default_sensor` will open, for the status bar while it opens."""
-    return f"recording {args.recording}" if args.recording is not None else "simulated cell"
+    if args.recording is not None:
+        return f"recording {args.recording}"
+    if getattr(args, "config", None) is not None:
+        return f"sensor of {args.config}"
+    return "simulated cell"
 
 
 def main(argv: Sequence[str] | None = None) -> int:

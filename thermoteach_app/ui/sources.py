@@ -1,4 +1,4 @@
-"""Where the app's frames come from: the simulated teaching cell (default) or a recording.
+"""Where the app's frames come from: the simulated teaching cell (default), a recording or a device configuration.
 
 Qt-free. Each opener returns a :class:`SourceSpec`: the open sensor, its one-line
 description for the status bar and a ``reopen`` callable for Restart. The sensor modules are
@@ -129,3 +129,22 @@ def _find_replay_sensor() -> Any:
         except (ImportError, AttributeError):
             continue
     raise ThermoTeachError("recording replay is not available in this installation (no ReplaySensor)")
+
+
+def open_device_config(path: str | Path) -> SourceSpec:
+    """The sensor of a device configuration file (``docs/devices.md``); a simulated cell loops.
+
+    Raises
+    ------
+    ThermoTeachError
+        ``InputFileError`` naming the file and key of a bad configuration; a device or SDK
+        problem of a real backend (message says what to install or check).
+    """
+    load = _import_attr("thermoteach_app.core.devices", "load_device_config", "device configuration")
+    open_sensor = _import_attr("thermoteach_app.core.devices", "open_sensor", "device configuration")
+    config = load(path)
+
+    def reopen() -> Sensor:
+        return open_sensor(config, looping=True)
+
+    return SourceSpec(reopen(), f"{config.sensor.backend} sensor from {Path(path)}", reopen)
