@@ -39,13 +39,11 @@ def main() -> None:
         "--threads",
         type=int,
         default=1,
-        help="numba threads (default 1: on 2 shared cores the Laplacian kernels' thread pool waits for "
-        "busy cores, 3 ms become 60 ms)",
+        help="EstimatorConfig.numba_threads, the numba threads inside each step (default 1, the app's "
+        "default too: on 2 shared cores the Laplacian kernels' thread pool waits for busy cores, 3 ms "
+        "become 60 ms; 0: numba's own default, one thread per core)",
     )
     args = ap.parse_args()
-    import numba
-
-    numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
     cfg = SimulationConfig(
         length_m=args.length,
         depth_scale=args.depth_scale,
@@ -68,6 +66,7 @@ def main() -> None:
     print(
         f"cpu count {os.cpu_count()}, load average {os.getloadavg()[0]:.1f} (a shared machine: figures under load)"
     )
+    print(f"numba threads in the step: {args.threads or 'numba default'}")
     print("wall: elapsed time; cpu: this process's CPU time (all its threads), less sensitive to other load")
     print(
         f"{'method':16s} {'wall median':>11s} {'wall p90':>9s} {'cpu median':>11s} {'cpu p90':>8s}  "
@@ -76,7 +75,7 @@ def main() -> None:
     for method in METHODS:
         wall, cpu, dec_wall, dec_cpu = [], [], [], []
         for rep in range(2):
-            est = ContactEstimator(EstimatorConfig(method=method))
+            est = ContactEstimator(EstimatorConfig(method=method, numba_threads=args.threads))
             for f in frames:
                 t1, c1 = time.perf_counter(), time.process_time()
                 out = est.step(*f)

@@ -137,6 +137,10 @@ def sim_paths(sim_recording):
         for method in ("anchor", "divergence"):
             cfg = EstimatorConfig(method=method)
             out[seg, method] = contact_path_from_points(run(fr, cfg), [f[0] for f in fr], rec.rig, cfg)
+    fr = frames["truth"]
+    for key, smooth in (("spatiotemporal", True), ("spatiotemporal_raw", False)):
+        cfg = EstimatorConfig(method="spatiotemporal", smooth_track=smooth)
+        out["truth", key] = contact_path_from_points(run(fr, cfg), [f[0] for f in fr], rec.rig, cfg)
     return rec, out
 
 
@@ -164,6 +168,26 @@ def test_simulated_stroke_against_ground_truth(sim_paths, seg):
     ]
     assert np.all(np.diff(t_true) > -0.15)
     assert div.gaps and set(div.gaps).isdisjoint(div.frame_indices.tolist())
+
+
+def test_spatiotemporal_track_smoothing_against_ground_truth(sim_paths):
+    rec, paths = sim_paths
+    poly = rec.stroke_truth().polyline_sensor
+    raw, smooth, div = (paths["truth", k] for k in ("spatiotemporal_raw", "spatiotemporal", "divergence"))
+    # the smoother releases every point the raw method found, for the same frames
+    assert smooth.frame_indices.tolist() == raw.frame_indices.tolist()
+    e = {
+        k: evaluate_points(p.positions_sensor_m, poly)
+        for k, p in (("raw", raw), ("smooth", smooth), ("div", div))
+    }
+    # along the anchors' motion the steps become regular and the points move nearer the true stroke
+    assert e["smooth"].step_length_std_mm < 0.6 * e["raw"].step_length_std_mm
+    assert e["smooth"].step_length_std_mm < e["div"].step_length_std_mm
+    assert e["smooth"].mean_deviation_mm < 0.8 * e["div"].mean_deviation_mm
+    assert e["smooth"].max_deviation_mm < e["raw"].max_deviation_mm
+    # still on the surface: within the depth noise of an observed object point (the raw ones)
+    gap = np.linalg.norm(smooth.positions_sensor_m - raw.positions_sensor_m, axis=1)
+    assert np.all(gap < 0.005)
 
 
 def test_thin_keeps_n_points_evenly_in_time(sim_paths):

@@ -120,6 +120,36 @@ class EstimatorConfig:
         4 mm: within the trace's width sigma0 (3 to 5 mm), where the posterior is still near its
         peak; on simulated lines it halved the lateral scatter (1.0 to 0.5 mm) against the bare
         argmax, whose point jumps with the likelihood's noise.
+    smooth_track:
+        Method ``spatiotemporal`` only: smooth the sequence of contact points along the
+        anchors' motion (``smoothing.py``: the contact point's offset from its frame's anchor
+        is a slowly drifting random walk observed with the posterior's scatter; a fixed-lag
+        Rauch-Tung-Striebel smoother). Default True: on simulated lines it removes most of the
+        along-track scatter of the cooling-based points (step-length std 1.4 -> 0.6 mm).
+    track_drift_m2_s:
+        q of that model, the variance growth of the offset per second. Default 1e-6 m^2/s
+        (1 mm after 1 s): the anchor's occlusion bias is set by the finger's pose relative to
+        the sensor's line of sight, which changes slowly on a straight stroke but by millimetres
+        per second on arcs and at corners. 1e-7 made lines more regular (step std 0.4 against
+        0.6 mm) but arcs on the cylinder worse than no smoothing (mean deviation 0.59 against
+        0.49 mm); 1e-6 leaves arcs unchanged (0.50) and still halves the lines' step std.
+    track_noise_m:
+        sigma_v of that model, the scatter of one contact point per coordinate. Default 0.5 mm:
+        the lateral scatter of the posterior means measured on simulated lines (0.4-0.5 mm).
+        The offset is then averaged over about sqrt(sigma_v^2 / q) = 0.5 s of points.
+    track_lag_s:
+        A smoothed point is released once the track holds points this much later. Default
+        0.5 s (about sqrt(sigma_v^2 / q)): on simulated lines and arcs as good as 1 s. It adds
+        to the method's latency.
+    track_history_s:
+        Points up to this much earlier take part in smoothing a point. Default 2 s (about
+        4 sqrt(sigma_v^2 / q)): older points weigh under e^-4; bounds the cost on long strokes.
+        Points more than ``pair_max_gap_s`` apart in time start a new track (a lift).
+    numba_threads:
+        Threads of numba's pool while the estimator's compiled kernels run (the caller's
+        setting is restored after each step); 0 leaves numba's default (one per core). Default
+        1: the kernels are small (a region of 10^3 points, about 3 ms); a pool of threads waits
+        for busy cores and took 50-60 ms per region on 2 loaded cores.
     normal_radius_m:
         Radius of the PCA that gives a contact point's surface normal. Default 6 mm: many
         points (about 350 at 0.57 mm spacing) on a locally flat patch.
@@ -154,6 +184,12 @@ class EstimatorConfig:
     cooling_min_samples: int = 3
     cooling_weight: float = 1.0
     refine_radius_m: float = 0.004
+    smooth_track: bool = True
+    track_drift_m2_s: float = 1e-6
+    track_noise_m: float = 0.0005
+    track_lag_s: float = 0.5
+    track_history_s: float = 2.0
+    numba_threads: int = 1
     normal_radius_m: float = 0.006
     confidence_radius_m: float = 0.003
 
@@ -174,6 +210,8 @@ class EstimatorConfig:
             "likelihood_sharpness",
             "laplacian_radius_m",
             "cooling_window_s",
+            "track_drift_m2_s",
+            "track_noise_m",
             "normal_radius_m",
             "confidence_radius_m",
         )
@@ -190,6 +228,8 @@ class EstimatorConfig:
             "likelihood_weight",
             "cooling_weight",
             "refine_radius_m",
+            "track_lag_s",
+            "track_history_s",
         )
         for name in non_negative:
             value = getattr(self, name)
@@ -211,6 +251,16 @@ class EstimatorConfig:
             value = getattr(self, name)
             if not (isinstance(value, int) and not isinstance(value, bool) and value >= 1):
                 raise ValueError(f"EstimatorConfig.{name} must be a positive integer, got {value!r}")
+        if not isinstance(self.smooth_track, bool):
+            raise ValueError(f"EstimatorConfig.smooth_track must be true or false, got {self.smooth_track!r}")
+        if not (
+            isinstance(self.numba_threads, int)
+            and not isinstance(self.numba_threads, bool)
+            and self.numba_threads >= 0
+        ):
+            raise ValueError(
+                f"EstimatorConfig.numba_threads must be a non-negative integer, got {self.numba_threads!r}"
+            )
         if self.cooling_min_samples < 2:
             raise ValueError(
                 "EstimatorConfig.cooling_min_samples must be at least 2 (a slope needs two samples)"

@@ -20,9 +20,14 @@ Per method:
     Decided at frame i: the candidate region C(j), the prior around anchor j, the likelihood
     from frame i's temperatures (method 2) or their surface Laplacian (method 3).
 ``spatiotemporal``
-    Like ``divergence``, plus the cooling rate dT/dt of each candidate point, tracked by nearest
-    neighbour (static object and sensor) in the frames during ``cooling_window_s`` after i;
-    decided when the window has passed (a latency of ``cooling_window_s``).
+    Like ``divergence``, plus the cooling rate dT/dt of each candidate point, followed by its
+    depth pixel (static object and sensor; nearest neighbour without pixels) in the frames during
+    ``cooling_window_s`` after i, and the Laplacian averaged over those frames; decided when the
+    window has passed. Then (``smooth_track``) the sequence of points is smoothed along the
+    anchors' motion by a fixed-lag RTS smoother (``smoothing.py``): a latency of
+    ``cooling_window_s + track_lag_s`` in all.
+
+The numba kernels run with ``numba_threads`` threads during a step (``_threads.py``).
 
 Frames without a contact (hovering, no ring, a pair never formed, too few candidates) are gaps.
 """
@@ -37,6 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from thermoteach_app.core.estimator._threads import numba_threads
 from thermoteach_app.core.estimator.anchors import Anchor, find_anchor
 from thermoteach_app.core.estimator.candidates import (
     candidate_mask,
@@ -64,7 +70,8 @@ class ContactPoint:
     time_s:
         Time of frame j, seconds.
     position:
-        (3,) float64, metres, sensor frame: an observed object point.
+        (3,) float64, metres, sensor frame: an observed object point (method ``spatiotemporal``
+        with ``smooth_track``: the smoothed point, on the tangent plane of the observed one).
     normal:
         (3,) unit surface normal, sensor frame, facing the sensor.
     confidence:
@@ -168,6 +175,18 @@ class ContactEstimator:
         self._pending: list[_Pending] = []
         self._last_time: float | None = None
         self._last_anchor: Anchor | None = None
+        self._smoother = None
+        cfg = self.config
+        if cfg.method == "spatiotemporal" and cfg.smooth_track:
+            from thermoteach_app.core.estimator.smoothing import FixedLagSmoother
+
+            self._smoother = FixedLagSmoother(
+                cfg.track_drift_m2_s,
+                cfg.track_noise_m,
+                cfg.track_lag_s,
+                cfg.track_history_s,
+                cfg.pair_max_gap_s,
+            )
 
     # ------------------------------------------------------------------ public
     def step(
@@ -214,11 +233,36 @@ class ContactEstimator:
         if self._last_time is not None and not time_s > self._last_time:
             raise ValueError(f"frame {frame_index}: time {time_s} s does not follow {self._last_time} s")
         self._last_time = float(time_s)
+        with numba_threads(self.config.numba_threads):
+            return self._step(frame_index, float(time_s), obj, temp, hand, pix)
+
+    def finish(self) -> list[ContactPoint]:
+        """Decide what is still pending at the end of the stream (with the samples it has)."""
+        with numba_threads(self.config.numba_threads):
+            out = self._finalize_pending(np.inf)
+        if self._smoother is not None:
+            out += self._smoother.flush()
+        self._history = []
+        return out
+
+    # ------------------------------------------------------------------ internals
+    def _step(
+        self,
+        frame_index: int,
+        time_s: float,
+        obj: NDArray[np.float64],
+        temp: NDArray[np.float64],
+        hand: NDArray[np.float64],
+        pix: NDArray[np.int64] | None,
+    ) -> list[ContactPoint]:
         cfg = self.config
         out: list[ContactPoint] = []
         if cfg.method == "spatiotemporal":
             self._sample_pending(time_s, obj, temp, pix)
             out += self._finalize_pending(time_s)
+            if self._smoother is not None:
+                # no later point can join the track: release it now rather than at finish()
+                out += self._smoother.expire(time_s, cfg.pair_max_gap_s + cfg.cooling_window_s)
         kw = dict(
             ring_inner_m=cfg.ring_inner_m,
             ring_outer_m=cfg.ring_outer_m,
@@ -264,13 +308,6 @@ class ContactEstimator:
             self._history.append(_FrameState(frame_index, float(time_s), anchor, obj[idx]))
         return out
 
-    def finish(self) -> list[ContactPoint]:
-        """Decide what is still pending at the end of the stream (with the samples it has)."""
-        out = self._finalize_pending(np.inf)
-        self._history = []
-        return out
-
-    # ------------------------------------------------------------------ internals
     def _anchor_contact(
         self, index: int, time_s: float, anchor: Anchor, obj: NDArray[np.float64]
     ) -> ContactPoint | None:
@@ -449,7 +486,11 @@ class ContactEstimator:
                 divergence = np.nanmean(np.array(p.divergences), axis=0)
             lik = region_likelihood("spatiotemporal", p.temperature_c, divergence, rates, cfg)
             cp = self._select(p.frame, p.decided_at, p.points, lik, p.normal_points)
-            if cp is not None:
+            if cp is None:
+                continue
+            if self._smoother is None:
                 out.append(cp)
+            else:
+                out += self._smoother.push(cp, p.frame.anchor.position)
         self._pending = keep
         return out
