@@ -4,7 +4,8 @@ Board 0.1 m x 0.1 m on a 0.5 mm grid with three Gaussian sources (Table 1, place
 middle, top-right as in Fig. 4); ground truth by the 5-point central difference on the full grid
 (Eq. 6, as in the paper) and by the analytic Laplacian. The grid is randomly downsampled with rate
 beta (Eq. 12); the Laplacian is estimated by radius search (r) and by k nearest neighbours with
-``gfdm`` (degree 2 and 4), ``paper`` (Eq. 7-10) and robust_laplacian's point-cloud Laplacian
+``gfdm`` (degree 2 and 4, each with the default fixed Gaussian weight and with the adaptive weight
+whose scale follows the local point spacing, ``LaplacianConfig(weight="adaptive")``), ``paper`` (Eq. 7-10) and robust_laplacian's point-cloud Laplacian
 (-M^-1 L u, its own 30-neighbour tufted Delaunay; independent of r and k) as outside reference.
 The same sample tilted by 30 degrees and wrapped on a cylinder checks that gfdm does not care.
 
@@ -33,7 +34,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from thermoteach_app.core import build_laplacian_stencil
+from thermoteach_app.core import LaplacianConfig, build_laplacian_stencil
 
 H = 0.0005  # grid step (m)
 N_GRID = 201  # 0 .. 0.1 m inclusive
@@ -49,7 +50,14 @@ FULL = {
     "radii_mm": [5, 8, 10, 15, 20, 25, 30],
     "ks": [40, 100, 200, 300, 400, 500],
 }
-METHODS = [("gfdm", 2), ("gfdm", 4), ("paper", 2)]
+ADAPTIVE = LaplacianConfig(weight="adaptive")
+# (name, method, degree, config): gfdm with the default fixed Gaussian weight and with the
+# adaptive weight whose scale follows the local point spacing (LaplacianConfig.weight)
+METHODS = [("gfdm2", "gfdm", 2, None), ("gfdm4", "gfdm", 4, None), ("gfdm2a", "gfdm", 2, ADAPTIVE),
+           ("gfdm4a", "gfdm", 4, ADAPTIVE), ("paper", "paper", 2, None)]  # fmt: skip
+GFDM = ("gfdm2", "gfdm4", "gfdm2a", "gfdm4a")
+LABEL = {"gfdm2": "gfdm deg 2", "gfdm4": "gfdm deg 4", "gfdm2a": "gfdm deg 2 adaptive",
+         "gfdm4a": "gfdm deg 4 adaptive", "paper": "paper (Eq. 7-10)", "robust": "robust_laplacian"}  # fmt: skip
 
 
 def board() -> dict[str, np.ndarray]:
@@ -142,14 +150,14 @@ def run(grid: dict, n_eval: int, seed: int, geometry_settings: list[tuple[str, f
                     rl = robust_lap(pts[geom], u)[at]
                     robust[geom] = (rl, robust_lap(pts[geom], noise)[at], time.perf_counter() - t0)
                 est = {}
-                for method, degree in METHODS:
+                for name, method, degree, cfg in METHODS:
                     t0 = time.perf_counter()
                     st = build_laplacian_stencil(
-                        pts[geom], method=method, degree=degree, at=at,
+                        pts[geom], method=method, degree=degree, at=at, config=cfg,
                         radius=val if kind == "r" else None, k=val if kind == "k" else None,
                     )  # fmt: skip
                     dt = time.perf_counter() - t0
-                    est[f"{method}{degree}" if method == "gfdm" else method] = (st @ u, st @ noise, dt)
+                    est[name] = (st @ u, st @ noise, dt)
                 est["robust"] = robust[geom]
                 common = np.all([np.isfinite(v) for v, _, _ in est.values()], axis=0)
                 w = wts[common]
@@ -186,9 +194,10 @@ def plot(res: dict, out: Path) -> list[Path]:
 
     for kind, vals, label in [("r", [v / 1000 for v in res["grid"]["radii_mm"]], "r = {:.0f} mm"),
                               ("k", res["grid"]["ks"], "k = {}")]:  # fmt: skip
-        fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), sharey=True)
-        for ax, name, title in zip(axes, ["gfdm2", "gfdm4", "paper"], ["gfdm degree 2", "gfdm degree 4",
-                                   "paper (Eq. 7-10)"], strict=True):  # fmt: skip
+        names = ["gfdm2", "gfdm4", "gfdm2a", "gfdm4a", "paper"]
+        fig, axes = plt.subplots(1, len(names), figsize=(5 * len(names), 4.5), sharey=True)
+        for ax, name in zip(axes, names, strict=True):
+            title = LABEL[name]
             for v in vals:
                 ax.plot(
                     betas, series(kind, v, name), "o-", label=label.format(v * 1000 if kind == "r" else v)
@@ -206,7 +215,7 @@ def plot(res: dict, out: Path) -> list[Path]:
         plt.close(fig)
         paths.append(p)
 
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
+    fig, axes = plt.subplots(1, 3, figsize=(18, 5))
     for ax, ref in zip(axes, ["cd", "analytic", "noise"], strict=True):
         key = "noise" if ref == "noise" else f"err_{ref}"
 
@@ -216,6 +225,8 @@ def plot(res: dict, out: Path) -> list[Path]:
 
         ax.plot(betas, ser("r", 0.005, "gfdm2"), "o-", label="gfdm deg 2, r = 5 mm")
         ax.plot(betas, ser("r", 0.01, "gfdm4"), "s-", label="gfdm deg 4, r = 10 mm")
+        ax.plot(betas, ser("r", 0.005, "gfdm2a"), "o:", label="gfdm deg 2 adaptive, r = 5 mm")
+        ax.plot(betas, ser("r", 0.01, "gfdm4a"), "s:", label="gfdm deg 4 adaptive, r = 10 mm")
         ax.plot(betas, ser("r", 0.005, "gfdm4"), "^-", label="gfdm deg 4, r = 5 mm")
         ax.plot(betas, ser("k", 40, "gfdm4"), "x-", label="gfdm deg 4, k = 40")
         ax.plot(betas, ser("r", 0.015, "paper"), "d-", label="paper, r = 15 mm")
@@ -236,8 +247,9 @@ def plot(res: dict, out: Path) -> list[Path]:
 
     geo = [r for r in rows if r["geometry"] != "flat"]
     if geo:
-        fig, ax = plt.subplots(figsize=(8, 4.5))
-        for (r_m, name), mk in zip([(0.005, "gfdm2"), (0.01, "gfdm4"), (0.005, "paper")], "osd", strict=True):
+        fig, ax = plt.subplots(figsize=(10, 7))
+        pairs = [(0.005, "gfdm2"), (0.01, "gfdm4"), (0.005, "gfdm2a"), (0.01, "gfdm4a"), (0.005, "paper")]
+        for (r_m, name), mk in zip(pairs, "os^vd", strict=True):
             for geom, ls in [("flat", "-"), ("tilted", "--"), ("cylinder", ":")]:
                 ys = [next((r[f"{name}_err_cd"] for r in rows if r.get("r") == r_m and r["beta"] == b
                             and r["geometry"] == geom), np.nan) for b in betas]  # fmt: skip
@@ -247,7 +259,7 @@ def plot(res: dict, out: Path) -> list[Path]:
         ax.set_yscale("log")
         ax.set_title("the same board flat, tilted 30 degrees, wrapped on a cylinder (R = 50 mm)")
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7, ncol=3)
+        ax.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.12))
         fig.tight_layout()
         p = out / "laplacian_board_geometry.png"
         fig.savefig(p, dpi=110)
@@ -307,7 +319,7 @@ def check_targets(res: dict) -> list[str]:
     """The issue's targets: gfdm below robust at every beta; tilted/cylinder within 5 % of flat."""
     lines = []
     rows = res["rows"]
-    for r_m, name in [(0.005, "gfdm2"), (0.01, "gfdm4")]:
+    for r_m, name in [(0.005, "gfdm2"), (0.01, "gfdm4"), (0.005, "gfdm2a"), (0.01, "gfdm4a")]:
         for ref in ("cd", "analytic"):
             sel = [r for r in rows if r.get("r") == r_m and r["geometry"] == "flat"]
             missed = [r["beta"] for r in sel if not r[f"{name}_err_{ref}"] < r[f"robust_err_{ref}"]]
@@ -323,7 +335,7 @@ def check_targets(res: dict) -> list[str]:
             f for f in rows if f["geometry"] == "flat" and f["beta"] == r["beta"] and f.get("r") == r.get("r")
         )
         parts = []
-        for name in ("gfdm2", "gfdm4", "paper", "robust"):
+        for name in (*GFDM, "paper", "robust"):
             dev = r[f"{name}_err_cd"] / flat[f"{name}_err_cd"] - 1
             parts.append(
                 f"{name} {dev:+.2%}" + ("" if name in ("paper", "robust") or abs(dev) <= 0.05 else " MISSED")
@@ -342,6 +354,7 @@ def markdown_tables(res: dict) -> str:
                     and r["geometry"] == geom)  # fmt: skip
 
     cols = [("r", 0.005, "gfdm2", "gfdm deg 2, r 5 mm"), ("r", 0.01, "gfdm4", "gfdm deg 4, r 10 mm"),
+            ("r", 0.005, "gfdm2a", "adaptive deg 2, r 5 mm"), ("r", 0.01, "gfdm4a", "adaptive deg 4, r 10 mm"),
             ("r", 0.005, "gfdm4", "gfdm deg 4, r 5 mm"), ("k", 40, "gfdm4", "gfdm deg 4, k 40"),
             ("r", 0.015, "paper", "paper, r 15 mm"), ("k", 500, "paper", "paper, k 500"),
             ("r", 0.005, "robust", "robust_laplacian")]  # fmt: skip
@@ -373,7 +386,9 @@ def markdown_tables(res: dict) -> str:
             "/".join(f"{get(b, 'k', k, n, 'err_cd'):.2g}" for n in ("gfdm2", "gfdm4", "paper")) for k in ks
         ]
         out.append(f"| {b} | " + " | ".join(cells) + " |")
-    out.append("\nsame board tilted / on a cylinder, error relative to flat (gfdm2, gfdm4, paper, robust):\n")
+    out.append(
+        "\nsame board tilted / on a cylinder, error relative to flat (gfdm2, gfdm4, gfdm2a, gfdm4a, paper, robust):\n"
+    )
     out.append("| beta | r | tilted | cylinder |")
     out.append("|---|---|---|---|")
     for b in betas:
@@ -381,7 +396,7 @@ def markdown_tables(res: dict) -> str:
             cells = []
             for geom in ("tilted", "cylinder"):
                 cells.append(", ".join(f"{get(b, 'r', r, n, 'err_cd', geom) / get(b, 'r', r, n, 'err_cd') - 1:+.1%}"
-                                       for n in ("gfdm2", "gfdm4", "paper", "robust")))  # fmt: skip
+                                       for n in (*GFDM, "paper", "robust")))  # fmt: skip
             out.append(f"| {b} | {r * 1000:.0f} mm | " + " | ".join(cells) + " |")
     return "\n".join(out)
 
@@ -389,7 +404,7 @@ def markdown_tables(res: dict) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
-        "--quick", action="store_true", help="betas 0.1..0.99 (5), r 5/10/15/30 mm, k 100/300/500"
+        "--quick", action="store_true", help="betas 0.1..0.99 (6), r 5/10/15/30 mm, k 40/100/300/500"
     )
     ap.add_argument("--eval-points", type=int, default=2000)
     ap.add_argument("--seed", type=int, default=0)

@@ -310,3 +310,104 @@ def test_stencil_apply_checks_length():
     st = build_laplacian_stencil(flat(xy), radius=0.004)
     with pytest.raises(ValueError, match=r"values must have shape \(500,\)"):
         st.apply(np.zeros(499))
+
+
+ADAPTIVE = LaplacianConfig(weight="adaptive")
+
+
+@pytest.mark.parametrize("degree", [2, 4])
+def test_adaptive_weights_exact_quadratic_and_rotation_invariant(degree):
+    xy = random_plane(4000, 0.04, seed=13)
+    pts = flat(xy)
+    moved = Rotation.from_euler("zyx", [0.4, 1.0, -0.6]).apply(pts) + np.array([0.2, -0.1, 0.9])
+    a = surface_laplacian(pts, quad_field(xy), radius=0.004, degree=degree, config=ADAPTIVE)
+    b = surface_laplacian(moved, quad_field(xy), radius=0.004, degree=degree, config=ADAPTIVE)
+    ok = np.isfinite(a)
+    assert ok.mean() > 0.9
+    np.testing.assert_array_equal(ok, np.isfinite(b))
+    np.testing.assert_allclose(a[ok], 8.0, rtol=1e-6)
+    np.testing.assert_allclose(b[ok], 8.0, rtol=1e-6)
+
+
+@pytest.mark.parametrize("degree", [2, 4])
+def test_adaptive_weights_exact_in_knn_mode_near_borders(degree):
+    # k = 40 on a random cloud: border points have one-sided, compact footprints; the floor on the
+    # effective number of weighted points keeps the fit exact there too
+    xy = random_plane(4000, 0.04, seed=3)
+    lap = surface_laplacian(flat(xy), quad_field(xy), k=40, degree=degree, config=ADAPTIVE)
+    ok = np.isfinite(lap)
+    assert ok.mean() > 0.9
+    np.testing.assert_allclose(lap[ok], 8.0, rtol=1e-6)
+
+
+def test_adaptive_weights_on_full_grid_reproduce_central_difference():
+    # full 0.5 mm grid, a Gaussian of sigma 2 mm (peak Laplacian -5e6 K/m^2) at r = 5 mm: the
+    # fixed Gaussian weight smooths it (over half the peak lost); the adaptive weight's compact
+    # stencil follows the 5-point central difference and degree 4 the analytic Laplacian
+    step = 0.0005
+    g = np.arange(81) * step
+    x, y = np.meshgrid(g, g, indexing="ij")
+    u, truth = gaussians(np.c_[x.ravel(), y.ravel()], [(0.02, 0.02, 10.0, 0.002)])
+    ug = u.reshape(x.shape)
+    cd = np.full(x.shape, np.nan)
+    cd[1:-1, 1:-1] = (
+        ug[2:, 1:-1] + ug[:-2, 1:-1] + ug[1:-1, 2:] + ug[1:-1, :-2] - 4 * ug[1:-1, 1:-1]
+    ) / step**2
+    cd = cd.ravel()
+    inner = ((np.abs(x - 0.02) < 0.014) & (np.abs(y - 0.02) < 0.014)).ravel()
+    pts = np.c_[x.ravel(), y.ravel(), np.zeros(x.size)]
+    peak = 5e6
+    fixed = surface_laplacian(pts, u, radius=0.005, degree=2)
+    compact = surface_laplacian(pts, u, radius=0.005, degree=2, config=ADAPTIVE)
+    assert np.all(np.isfinite(compact[inner]))
+    assert np.abs(fixed - cd)[inner].max() > 0.5 * peak
+    assert np.abs(compact - cd)[inner].max() < 0.05 * peak
+    assert np.abs(compact - cd)[inner].mean() < 0.002 * peak
+    fixed4 = surface_laplacian(pts, u, radius=0.005, degree=4)
+    compact4 = surface_laplacian(pts, u, radius=0.005, degree=4, config=ADAPTIVE)
+    assert np.abs(fixed4 - truth)[inner].max() > 0.2 * peak
+    assert np.abs(compact4 - truth)[inner].max() < 0.03 * peak
+
+
+def test_adaptive_weight_scale_follows_density():
+    # same field, same radius: the sparser cloud gets the wider (smoother) stencil, the dense one
+    # the compact one; noise amplification (sum of squared weights) ranks the other way
+    rng = np.random.default_rng(14)
+    dense = rng.uniform(0, 0.03, (12000, 2))
+    sparse = dense[:1500]
+    centre = np.array([[0.015, 0.015]])
+    norms = []
+    for xy in (dense, sparse):
+        xy = np.vstack([centre, xy])
+        st = build_laplacian_stencil(flat(xy), radius=0.005, at=np.array([0]), config=ADAPTIVE)
+        fixed = build_laplacian_stencil(flat(xy), radius=0.005, at=np.array([0]))
+        assert st.valid[0] and fixed.valid[0]
+        norms.append(np.sqrt((st.matrix.data**2).sum()) / np.sqrt((fixed.matrix.data**2).sum()))
+    # relative to the fixed Gaussian on the same cloud, the dense cloud's stencil is far noisier
+    assert norms[0] > 3 * norms[1] > 3
+
+
+def test_bounded_numba_threads_give_the_same_stencil():
+    import numba
+
+    xy = random_plane(4000, 0.03, seed=15)  # about 300 neighbours per point: the parallel path
+    u, _ = gaussians(xy, [(0.015, 0.015, 10.0, 0.004)])
+    ref = build_laplacian_stencil(flat(xy), radius=0.004, degree=4)
+    assert ref.matrix.nnz > 200_000
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        one = build_laplacian_stencil(flat(xy), radius=0.004, degree=4)
+    finally:
+        numba.set_num_threads(before)
+    np.testing.assert_array_equal(ref.valid, one.valid)
+    np.testing.assert_allclose(one @ u, ref @ u, rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [({"weight": "cubic"}, "weight must be"), ({"adaptive_factor": 0.0}, "adaptive_factor must be")],
+)
+def test_bad_config_raises(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        LaplacianConfig(**kwargs)

@@ -101,6 +101,16 @@ SERIAL_MAX_PAIRS = 200_000
 pool costs milliseconds on a loaded machine, more than the work of a small candidate region."""
 
 
+def worker_count(n_pairs: int) -> int:
+    """Threads for a job of ``n_pairs`` (query, neighbour) pairs.
+
+    1 below :data:`SERIAL_MAX_PAIRS`, else numba's current thread count, so that
+    ``numba.set_num_threads`` (or the environment variable NUMBA_NUM_THREADS) bounds every kernel
+    and the scipy queries alike.
+    """
+    return 1 if n_pairs < SERIAL_MAX_PAIRS else int(nb.get_num_threads())
+
+
 @nb.njit(parallel=True, cache=True)
 def _radius_parallel(points: np.ndarray, queries: np.ndarray, radius: float) -> tuple:
     lo, dims, inv_cell, order, ukeys, starts, sorted_points = _build_grid(points, radius)
@@ -138,7 +148,7 @@ def _radius_serial(points: np.ndarray, queries: np.ndarray, radius: float) -> tu
 
 def radius_neighbours(points: np.ndarray, queries: np.ndarray, radius: float) -> tuple:
     """CSR lists of the points within ``radius`` (inclusive) of each query, query itself included."""
-    if queries.shape[0] * 64 < SERIAL_MAX_PAIRS:
+    if queries.shape[0] * 64 < SERIAL_MAX_PAIRS or nb.get_num_threads() == 1:
         return _radius_serial(points, queries, radius)
     return _radius_parallel(points, queries, radius)
 
@@ -149,8 +159,8 @@ def radius_neighbours(points: np.ndarray, queries: np.ndarray, radius: float) ->
 
 
 @nb.njit(cache=True)
-def _cholesky_solve(a: np.ndarray, b: np.ndarray, max_condition: float) -> tuple:
-    """Solve SPD ``a x = b`` in place; ok = False if not SPD or (diag ratio)^2 > max_condition."""
+def _cholesky_factor(a: np.ndarray, max_condition: float) -> tuple:
+    """Lower Cholesky factor of SPD ``a``; ok = False if not SPD or (diag ratio)^2 > max_condition."""
     n = a.shape[0]
     lmat = np.zeros((n, n))
     dmax = 0.0
@@ -160,7 +170,7 @@ def _cholesky_solve(a: np.ndarray, b: np.ndarray, max_condition: float) -> tuple
         for k in range(j):
             s -= lmat[j, k] * lmat[j, k]
         if not s > 0.0:
-            return b, False
+            return lmat, False
         ljj = math.sqrt(s)
         lmat[j, j] = ljj
         dmax = max(dmax, ljj)
@@ -170,8 +180,13 @@ def _cholesky_solve(a: np.ndarray, b: np.ndarray, max_condition: float) -> tuple
             for k in range(j):
                 s -= lmat[i, k] * lmat[j, k]
             lmat[i, j] = s / ljj
-    if (dmax / dmin) ** 2 > max_condition:
-        return b, False
+    return lmat, (dmax / dmin) ** 2 <= max_condition
+
+
+@nb.njit(cache=True)
+def _cholesky_apply(lmat: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solve L L^T x = b with the factor of :func:`_cholesky_factor`."""
+    n = lmat.shape[0]
     y = np.empty(n)
     for i in range(n):
         s = b[i]
@@ -184,7 +199,58 @@ def _cholesky_solve(a: np.ndarray, b: np.ndarray, max_condition: float) -> tuple
         for k in range(i + 1, n):
             s -= lmat[k, i] * x[k]
         x[i] = s / lmat[i, i]
-    return x, True
+    return x
+
+
+@nb.njit(cache=True, fastmath=True)
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    """sum(a * b); fastmath lets LLVM vectorise the reduction (reassociation only)."""
+    acc = 0.0
+    for j in range(a.shape[0]):
+        acc += a[j] * b[j]
+    return acc
+
+
+@nb.njit(cache=True)
+def _raw_moments_high(
+    s: np.ndarray, t: np.ndarray, w: np.ndarray, wz: np.ndarray, raw: np.ndarray, rawz: np.ndarray, deg: int
+) -> tuple:
+    """raw[a, b] = sum w s^a t^b (a + b <= 2 deg), rawz[a, b] = sum w z s^a t^b (a + b <= deg).
+
+    Degree 3 and 4: power tables (rows: exponent, columns: neighbours), then one contiguous dot
+    product per moment (45 + 15 at degree 4), which vectorises, instead of a scalar update of
+    the moment table per neighbour. Returns the tables (w s^a, t^b) for the stencil evaluation.
+    """
+    n = s.shape[0]
+    d2 = 2 * deg
+    ws = np.empty((d2 + 1, n))  # w s^a
+    zs = np.empty((deg + 1, n))  # w z s^a
+    tp = np.empty((d2 + 1, n))  # t^b
+    for j in range(n):
+        ws[0, j] = w[j]
+        zs[0, j] = wz[j]
+        tp[0, j] = 1.0
+    for a in range(1, d2 + 1):
+        for j in range(n):
+            ws[a, j] = ws[a - 1, j] * s[j]
+            tp[a, j] = tp[a - 1, j] * t[j]
+    for a in range(1, deg + 1):
+        for j in range(n):
+            zs[a, j] = zs[a - 1, j] * s[j]
+    for a in range(d2 + 1):
+        for b in range(d2 + 1 - a):
+            raw[a, b] = _dot(ws[a], tp[b])
+    for a in range(deg + 1):
+        for b in range(deg + 1 - a):
+            rawz[a, b] = _dot(zs[a], tp[b])
+    return ws, tp
+
+
+@nb.njit(cache=True, fastmath=True)
+def _axpy_prod(out: np.ndarray, k: float, x: np.ndarray, y: np.ndarray) -> None:
+    """Out += k x y elementwise (vectorised)."""
+    for j in range(out.shape[0]):
+        out[j] += k * x[j] * y[j]
 
 
 _GAP_BINS = 64
@@ -362,6 +428,8 @@ def _gfdm_row(
     lap_sel: np.ndarray,
     weight_kind: int,
     weight_param: float,
+    nn_dist: np.ndarray,
+    adaptive_factor: float,
     min_neighbours: int,
     max_gap: float,
     max_condition: float,
@@ -370,7 +438,7 @@ def _gfdm_row(
     """Fill ``data`` for the neighbours of row ``r``; False if the point is unresolvable."""
     nbasis = exps.shape[0]
     deg, d2max, i_s, i_t, i_ss, i_tt = _basis_layout(exps)
-    a2 = weight_param * weight_param
+    wpar = weight_param
     a0 = indptr[r]
     n = indptr[r + 1] - a0
     if n < min_neighbours:
@@ -395,6 +463,37 @@ def _gfdm_row(
         w[j] = ex * ex + ey * ey + ez * ez  # squared scaled distance for now
         if w[j] < w[j_self]:
             j_self = j
+    ag2 = wpar * wpar  # Gaussian of the tangent-plane (PCA) estimate: kinds 0 and 2
+    if weight_kind == 2:
+        # adaptive Gaussian: scale h_w = c sqrt(n_basis / 6) x (mean nearest-neighbour distance
+        # over the neighbourhood), at most the fixed Gaussian's h / a: the weight's footprint
+        # holds a number of points proportional to the unknowns (c per 6, degree 2). The tangent plane still comes from
+        # the fixed Gaussian: a compact weight can leave few, nearly collinear effective points,
+        # whose covariance does not define a normal.
+        dbar = 0.0
+        for j in range(n):
+            dbar += nn_dist[indices[a0 + j]]
+        cap = 1.0 / wpar
+        hw = min(adaptive_factor * math.sqrt(nbasis / 6.0) * dbar / n * inv_h, cap)
+        if not hw > 0.0:
+            return False
+        # floor: widen (by 1.2 per step) until the effective number of weighted points
+        # (sum w)^2 / sum w^2 reaches the number of unknowns; on a full grid it already does
+        # (about 6 at degree 2), at borders and in gaps of random clouds this keeps the fit
+        # from resting on too few points (lost digits, noise)
+        for _ in range(32):
+            inv_hw2 = 1.0 / (hw * hw)
+            sw = 0.0
+            sw2 = 0.0
+            for j in range(n):
+                e = math.exp(-inv_hw2 * w[j])
+                sw += e
+                sw2 += e * e
+            if sw * sw >= nbasis * sw2 or hw >= cap:
+                break
+            hw = min(1.2 * hw, cap)
+        wpar = 1.0 / hw
+    a2 = wpar * wpar
     dnn = 1.0
     if weight_kind == 1:
         dnn = np.inf
@@ -402,12 +501,19 @@ def _gfdm_row(
             if w[j] > 1e-24:
                 dnn = min(dnn, w[j])
         dnn = math.sqrt(dnn) if dnn < np.inf else 1.0
+    fsum = 0.0  # fit weights: sum w and sum w d^2 (for the rescaling rho below)
+    fd2 = 0.0
     for j in range(n):
-        if weight_kind == 0:
-            wj = math.exp(-a2 * w[j])
+        d2 = w[j]
+        if weight_kind != 1:
+            wj = math.exp(-a2 * d2)
         else:
-            wj = (math.sqrt(w[j]) + dnn) ** (-weight_param)
+            wj = (math.sqrt(d2) + dnn) ** (-wpar)
         w[j] = wj
+        fsum += wj
+        fd2 += wj * d2
+        if weight_kind == 2:
+            wj = math.exp(-ag2 * d2)
         ex = dd[j, 0]
         ey = dd[j, 1]
         ez = dd[j, 2]
@@ -429,7 +535,7 @@ def _gfdm_row(
     _, vecs = np.linalg.eigh(cov)  # ascending eigenvalues: vecs[:, 0] is the normal
     # rescale by the weighted RMS distance so that the basis columns are O(1) where the weights
     # are: the degree-4 normal matrix is then better conditioned by 1 to 2 orders of magnitude
-    rho = math.sqrt((m2[0, 0] + m2[1, 1] + m2[2, 2]) / wsum)
+    rho = math.sqrt(fd2 / fsum)
     if not rho > 0.0:
         return False
     inv_rho = 1.0 / rho
@@ -449,23 +555,9 @@ def _gfdm_row(
     rawz = np.zeros((deg + 1, deg + 1))  # rawz[a, b] = sum w z s^a t^b, a + b <= deg
     if deg == 2:
         _raw_moments_deg2(s, t, w, wz, raw, rawz)
+        ws = tp = np.empty((0, 0))
     else:
-        sp_ = np.empty(d2max + 1)
-        for j in range(n):
-            sp_[0] = 1.0
-            for a in range(1, d2max + 1):
-                sp_[a] = sp_[a - 1] * s[j]
-            tj = t[j]
-            for a in range(d2max + 1):
-                v = sp_[a] * w[j]
-                for b in range(d2max + 1 - a):
-                    raw[a, b] += v
-                    v *= tj
-            for a in range(deg + 1):
-                vz = sp_[a] * wz[j]
-                for b in range(deg + 1 - a):
-                    rawz[a, b] += vz
-                    vz *= tj
+        ws, tp = _raw_moments_high(s, t, w, wz, raw, rawz, deg)
     mom = np.empty((nbasis, nbasis))
     for c in range(nbasis):
         for e in range(nbasis):
@@ -478,22 +570,26 @@ def _gfdm_row(
     rhs = np.empty(nbasis)
     for c in range(nbasis):
         rhs[c] = rawz[exps[c, 0], exps[c, 1]] * inv_fact[c]
-    cz, ok = _cholesky_solve(mom, rhs, max_condition)
+    lmat, ok = _cholesky_factor(mom, max_condition)
     if not ok:
         return False
+    cz = _cholesky_apply(lmat, rhs)
     kappa = cz[i_ss] + cz[i_tt]
     sel = lap_sel.copy()
     sel[i_s] -= kappa * cz[i_s]
     sel[i_t] -= kappa * cz[i_t]
-    z, ok = _cholesky_solve(mom, sel, max_condition)
-    if not ok:
-        return False
+    z = _cholesky_apply(lmat, sel)
     # weight_j = w_j * P(s_j, t_j) / h^2 with P = sum_c z_c s^p t^q / (p! q!)
     inv_h2 = (inv_h * inv_rho) ** 2
     coef = np.zeros((deg + 1, deg + 1))
     for c in range(nbasis):
         coef[exps[c, 0], exps[c, 1]] = z[c] * inv_fact[c] * inv_h2
-    for j in range(n):
+    if deg > 2:  # from the power tables: one vectorised pass per basis term
+        out = data[a0 : a0 + n]
+        out[:] = 0.0
+        for c in range(nbasis):
+            _axpy_prod(out, z[c] * inv_fact[c] * inv_h2, ws[exps[c, 0]], tp[exps[c, 1]])
+    for j in range(n if deg == 2 else 0):
         sj = s[j]
         tj = t[j]
         acc = 0.0
@@ -526,6 +622,8 @@ def _gfdm_parallel(
     lap_sel: np.ndarray,
     weight_kind: int,
     weight_param: float,
+    nn_dist: np.ndarray,
+    adaptive_factor: float,
     min_neighbours: int,
     max_gap: float,
     max_condition: float,
@@ -546,6 +644,8 @@ def _gfdm_parallel(
             lap_sel,
             weight_kind,
             weight_param,
+            nn_dist,
+            adaptive_factor,
             min_neighbours,
             max_gap,
             max_condition,
@@ -566,6 +666,8 @@ def _gfdm_serial(
     lap_sel: np.ndarray,
     weight_kind: int,
     weight_param: float,
+    nn_dist: np.ndarray,
+    adaptive_factor: float,
     min_neighbours: int,
     max_gap: float,
     max_condition: float,
@@ -586,6 +688,8 @@ def _gfdm_serial(
             lap_sel,
             weight_kind,
             weight_param,
+            nn_dist,
+            adaptive_factor,
             min_neighbours,
             max_gap,
             max_condition,
@@ -605,6 +709,8 @@ def gfdm_weights(
     lap_sel: np.ndarray,
     weight_kind: int,
     weight_param: float,
+    nn_dist: np.ndarray,
+    adaptive_factor: float,
     min_neighbours: int,
     max_gap: float,
     max_condition: float,
@@ -613,13 +719,16 @@ def gfdm_weights(
 
     Weights: ``weight_kind`` 0 is exp(-(a d/h)^2) with a = ``weight_param``; 1 is
     ((d + d_nn)/h)^-p with p = ``weight_param`` and d_nn the distance to the nearest other point
-    (softening, so that p0 itself keeps a finite weight and the constant stays free).
+    (softening, so that p0 itself keeps a finite weight and the constant stays free); 2 is
+    exp(-(d/h_w)^2) with h_w = min(c dbar, h / a), c = ``adaptive_factor``, a = ``weight_param``
+    and dbar the mean of ``nn_dist`` (N,) m, each point's nearest-neighbour distance, over the
+    neighbourhood. ``nn_dist`` is read only by kind 2 (pass an empty array otherwise).
 
     The normal matrix of the basis s^p t^q / (p! q!) is assembled from the raw weighted moments
     sum_j w_j s_j^a t_j^b (a + b <= 2 degree): 15 products per neighbour at degree 2 and 45 at
     degree 4 instead of the 21 and 120 entries of the matrix.
     """
-    if indices.shape[0] < SERIAL_MAX_PAIRS:
+    if indices.shape[0] < SERIAL_MAX_PAIRS or nb.get_num_threads() == 1:
         return _gfdm_serial(
             points,
             rows,
@@ -631,6 +740,8 @@ def gfdm_weights(
             lap_sel,
             weight_kind,
             weight_param,
+            nn_dist,
+            adaptive_factor,
             min_neighbours,
             max_gap,
             max_condition,
@@ -646,6 +757,8 @@ def gfdm_weights(
         lap_sel,
         weight_kind,
         weight_param,
+        nn_dist,
+        adaptive_factor,
         min_neighbours,
         max_gap,
         max_condition,

@@ -9,7 +9,8 @@ K/m^2 per K) so that the Laplacian of a new temperature frame is one product ``S
     covariance of D; tangent coordinates s_j, t_j (scaled by h, the radius or, in k-NN mode, the
     farthest neighbour's distance); a weighted least-squares fit of the Taylor basis
     [1, s, t, s^2/2, t^2/2, s t] (degree 2; degree 3 and 4 add the higher terms ``s^p t^q/(p! q!)``)
-    with a *free* constant (u0 is a noisy sample, not an exact value); weights exp(-(2 d/h)^2);
+    with a *free* constant (u0 is a noisy sample, not an exact value); weights exp(-(2 d/h)^2) by
+    default, or scaled to the local point spacing (``LaplacianConfig.weight``);
     Laplacian = (c_ss + c_tt) / h^2. In the tangent-plane (Monge) parametrisation the metric is
     I + O(s^2) with zero first derivatives at p0, so u_ss + u_tt there *is* the Laplace-Beltrami
     operator: the result does not depend on the orientation of the surface and holds on curved
@@ -53,15 +54,47 @@ class LaplacianConfig:
 
     Attributes
     ----------
-    weight : {"gaussian", "inverse_distance"}
-        Least-squares weight of a neighbour at distance d. "gaussian" (default) exp(-(a d/h)^2)
-        averages sensor noise over the whole radius (0.05 K of noise gives about 2e3 to 6e3 K/m^2
-        at r = 5 mm on the paper's board). "inverse_distance" ((d + d_nn)/h)^-p, d_nn the distance
-        to the nearest other point, concentrates on the nearest points: sharper on noise-free data,
-        noisier on real data.
+    weight : {"gaussian", "adaptive", "inverse_distance"}
+        Least-squares weight of a neighbour at distance d (h: the radius, or in k-NN mode the
+        farthest neighbour's distance).
+
+        "gaussian" (default) exp(-(a d/h)^2): a fixed footprint that averages sensor noise over
+        the whole radius (0.05 K of white noise gives about 2e3 to 7e3 K/m^2 at r = 5 mm on the
+        paper's board). The default because the product's temperatures come from a 320 x 256
+        camera at about 1.3 mm per pixel with 0.05 K NETD: the cloud (about 1 mm spacing) holds
+        no detail finer than a pixel, and finger traces (sigma 3 to 5 mm) are resolved at 5 mm.
+
+        "adaptive" exp(-(d/h_w)^2) with h_w = min(c sqrt(n_basis / 6) dbar, h/a): the weight's
+        scale follows the local point spacing, dbar the mean nearest-neighbour distance over the
+        neighbourhood (c = ``adaptive_factor``; n_basis = 6 unknowns at degree 2, 15 at degree
+        4, so that the footprint holds points in proportion to the unknowns), never wider than
+        the fixed Gaussian, and widened where needed until the effective number of weighted
+        points (sum w)^2 / sum w^2 reaches n_basis (at borders and in the gaps of sparse random
+        clouds; on a full grid c = 1 already gives about 6 at degree 2), so that least squares
+        never rests on fewer points than unknowns. The tangent plane is still estimated with the fixed Gaussian (a
+        compact weight can leave too few effective points to define a normal). Costs one more
+        k-d tree query (nearest neighbours of the neighbourhood's points: about 0.15 s on the
+        40 401-point board). A dense cloud gets a
+        compact stencil (on a full grid close to the 5-point central difference), a sparse one a
+        wide one, so the smoothing bias follows the sampling instead of the radius: on the
+        paper's noise-free board 1.3 (beta = 0.1) to 8.5 (full grid) times more accurate than
+        the fixed Gaussian at r = 5 mm, degree 2, and below robust_laplacian at every beta, but
+        it turns 0.05 K of noise into 2e4 to 2e5 K/m^2 (on dense clouds as much as a finger
+        trace's peak). Use it for noise-free or pre-smoothed fields.
+
+        "inverse_distance" ((d + d_nn)/h)^-p, d_nn the distance to the nearest other point: the
+        d^-3 of the method notes; it still spreads its weight over the whole radius (on the board
+        barely more accurate than the Gaussian, with 2 to 3 times its noise).
     weight_sharpness : float
         a of the Gaussian weight, default 2: a neighbour at the radius keeps weight
-        e^-4 = 0.018, so the fit is local without a hard edge in its footprint.
+        e^-4 = 0.018, so the fit is local without a hard edge in its footprint. Also the cap
+        h_w <= h/a of the adaptive weight.
+    adaptive_factor : float
+        c of the adaptive weight, default 1: at degree 2 the weight falls to 1/e one mean
+        spacing away, so the nearest ring of neighbours (4 on a grid) carries the fit like a
+        finite-difference stencil while the least squares still sees every neighbour (exactness
+        is unaffected). Larger c trades accuracy for noise (on the full board, c = 1.2 at degree
+        2: about half the noise, 1.5 times the error).
     weight_power : float
         p of the inverse-distance weight, default 3 (the d^-3 of the method notes).
     max_angular_gap_rad : float
@@ -81,13 +114,24 @@ class LaplacianConfig:
         tol * h, or its 2x2 Gram determinant is below tol times its diagonal product. Default 1e-6.
     """
 
-    weight: Literal["gaussian", "inverse_distance"] = "gaussian"
+    weight: Literal["gaussian", "adaptive", "inverse_distance"] = "gaussian"
     weight_sharpness: float = 2.0
+    adaptive_factor: float = 1.0
     weight_power: float = 3.0
     max_angular_gap_rad: float = math.pi / 2
     max_condition: float = 1e10
     min_neighbours_factor: float = 1.5
     degenerate_axis_tol: float = 1e-6
+
+    def __post_init__(self) -> None:
+        if self.weight not in ("gaussian", "adaptive", "inverse_distance"):
+            raise ValueError(
+                f"LaplacianConfig.weight must be 'gaussian', 'adaptive' or 'inverse_distance', got {self.weight!r}"
+            )
+        for name in ("weight_sharpness", "weight_power", "adaptive_factor", "max_condition"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"LaplacianConfig.{name} must be a positive number, got {v!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -176,13 +220,36 @@ def _neighbourhoods(
         return indptr, indices, np.full(rows.shape[0], float(radius))
     from scipy.spatial import cKDTree
 
-    dist, idx = cKDTree(points).query(points[rows], k=k, workers=-1)
+    from thermoteach_app.core.estimator._laplacian_kernels import worker_count
+
+    dist, idx = cKDTree(points).query(points[rows], k=k, workers=worker_count(rows.shape[0] * k))
     dist = dist.reshape(rows.shape[0], k)
     indices = np.ascontiguousarray(idx.reshape(rows.shape[0], k), dtype=np.int32).ravel()
     indptr = np.arange(rows.shape[0] + 1, dtype=np.int64) * k
     # h = farthest neighbour, so that the tangent coordinates stay in [-1, 1] as with a radius
     scale = np.maximum(dist[:, -1], np.finfo(float).tiny)
     return indptr, indices, scale
+
+
+def _nearest_neighbour_distance(points: np.ndarray, needed: np.ndarray) -> np.ndarray:
+    """(N,) distance (m) from each point listed in ``needed`` to its nearest other point.
+
+    Entries of points not in ``needed`` are NaN (never read). Coincident points give 0.
+    """
+    from scipy.spatial import cKDTree
+
+    mask = np.zeros(points.shape[0], dtype=bool)
+    mask[needed] = True
+    ids = np.flatnonzero(mask)
+    out = np.full(points.shape[0], np.nan)
+    if points.shape[0] < 2:
+        out[ids] = np.inf
+        return out
+    from thermoteach_app.core.estimator._laplacian_kernels import worker_count
+
+    dist, _ = cKDTree(points).query(points[ids], k=2, workers=worker_count(ids.size * 16))
+    out[ids] = dist[:, 1]
+    return out
 
 
 def taylor_exponents(degree: int) -> np.ndarray:
@@ -281,10 +348,12 @@ def build_laplacian_stencil(
         inv_fact = np.array([1.0 / (math.factorial(a) * math.factorial(b)) for a, b in exps])
         sel = np.array([1.0 if tuple(e) in ((2, 0), (0, 2)) else 0.0 for e in exps])
         min_nb = math.ceil(cfg.min_neighbours_factor * exps.shape[0])
+        kind = {"gaussian": 0, "inverse_distance": 1, "adaptive": 2}[cfg.weight]
+        nn = _nearest_neighbour_distance(p, indices) if kind == 2 else np.empty(0)
         data, valid = kern.gfdm_weights(
-            p, rows, indptr, indices, scale, exps, inv_fact, sel,
-            0 if cfg.weight == "gaussian" else 1,
-            cfg.weight_sharpness if cfg.weight == "gaussian" else cfg.weight_power, min_nb, cfg.max_angular_gap_rad, cfg.max_condition,
+            p, rows, indptr, indices, scale, exps, inv_fact, sel, kind,
+            cfg.weight_power if kind == 1 else cfg.weight_sharpness, nn, cfg.adaptive_factor,
+            min_nb, cfg.max_angular_gap_rad, cfg.max_condition,
         )  # fmt: skip
         matrix = sp.csr_matrix((data, indices, indptr), shape=shape)
     else:
