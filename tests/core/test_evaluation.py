@@ -50,3 +50,18 @@ def test_evaluate_points_in_mm():
     assert set(d) >= {"mean_deviation_mm", "step_length_std_mm", "max_deviation_mm", "n_points"}
     empty = evaluate_points(np.zeros((0, 3)), line)
     assert empty.n_points == 0 and empty.to_dict()["mean_deviation_mm"] is None
+
+
+def test_coverage_and_end_gaps_of_a_short_path():
+    from thermoteach_app.core.evaluation import evaluate_points, project_onto_polyline
+
+    # an L-shaped true stroke: 0.1 m along x, then 0.05 m along y (arc length 0.15 m)
+    truth = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.1, 0.05, 0.0]])
+    pts = np.array([[0.01, 0.001, 0.0], [0.05, -0.001, 0.0], [0.101, 0.02, 0.0]])
+    d, arc = project_onto_polyline(pts, truth)
+    np.testing.assert_allclose(d, [0.001, 0.001, 0.001], atol=1e-12)
+    np.testing.assert_allclose(arc, [0.01, 0.05, 0.12], atol=1e-12)
+    e = evaluate_points(pts, truth)
+    assert e.coverage_pct == pytest.approx(100 * 0.11 / 0.15)
+    assert e.start_gap_mm == pytest.approx(1000 * np.hypot(0.01, 0.001))
+    assert e.end_gap_mm == pytest.approx(1000 * np.hypot(0.001, 0.03))

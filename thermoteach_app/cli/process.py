@@ -141,4 +141,8 @@ def run_evaluate(args: argparse.Namespace) -> int:
         f"step length std  {errors.step_length_std_mm:.3f} mm (mean step {errors.mean_step_length_mm:.3f} mm)"
     )
     print(f"max deviation    {errors.max_deviation_mm:.3f} mm")
+    print(
+        f"stroke covered   {errors.coverage_pct:.1f} % (start gap {errors.start_gap_mm:.1f} mm, "
+        f"end gap {errors.end_gap_mm:.1f} mm)"
+    )
     return 0

@@ -20,6 +20,13 @@ from numpy.typing import NDArray
 def point_polyline_distances(
     points: NDArray[np.floating], polyline: NDArray[np.floating]
 ) -> NDArray[np.float64]:
+    """Distance of each point to a polyline; see :func:`project_onto_polyline`."""
+    return project_onto_polyline(points, polyline)[0]
+
+
+def project_onto_polyline(
+    points: NDArray[np.floating], polyline: NDArray[np.floating]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Distance of each point to a polyline (the nearest point on any of its segments).
 
     Parameters
@@ -31,24 +38,30 @@ def point_polyline_distances(
 
     Returns
     -------
-    (N,) float64 distances, metres.
+    distances:
+        (N,) float64 distance to the nearest point of the polyline, metres.
+    arclength:
+        (N,) float64 arc length along the polyline of that nearest point, metres.
 
     Examples
     --------
     >>> line = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
-    >>> point_polyline_distances(np.array([[0.5, 2.0, 0.0], [3.0, 0.0, 0.0]]), line).tolist()
-    [2.0, 2.0]
+    >>> d, s = project_onto_polyline(np.array([[0.5, 2.0, 0.0], [3.0, 0.0, 0.0]]), line)
+    >>> d.tolist(), s.tolist()
+    ([2.0, 2.0], [0.5, 1.0])
     """
     p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     v = np.asarray(polyline, dtype=np.float64)
     if v.ndim != 2 or v.shape[1] != 3 or len(v) == 0:
         raise ValueError(f"polyline must be (M, 3) with M >= 1, got shape {v.shape}")
     if len(v) == 1:
-        return np.linalg.norm(p - v[0], axis=1)
+        return np.linalg.norm(p - v[0], axis=1), np.zeros(len(p))
     a, b = v[:-1], v[1:]
     ab = b - a
     L2 = np.einsum("ij,ij->i", ab, ab)  # noqa: N806
+    seg_start = np.concatenate([[0.0], np.cumsum(np.sqrt(L2))[:-1]])
     out = np.empty(len(p))
+    arc = np.empty(len(p))
     # chunks keep the (chunk, M) temporaries small for dense polylines
     for s in range(0, len(p), 256):
         q = p[s : s + 256, None, :]
@@ -56,8 +69,12 @@ def point_polyline_distances(
             t = np.einsum("nmj,mj->nm", q - a[None], ab) / L2[None]
         t = np.where(np.isfinite(t), np.clip(t, 0.0, 1.0), 0.0)
         closest = a[None] + t[..., None] * ab[None]
-        out[s : s + 256] = np.sqrt(np.min(np.sum((q - closest) ** 2, axis=2), axis=1))
-    return out
+        d2 = np.sum((q - closest) ** 2, axis=2)
+        j = np.argmin(d2, axis=1)
+        rows = np.arange(len(j))
+        out[s : s + 256] = np.sqrt(d2[rows, j])
+        arc[s : s + 256] = seg_start[j] + t[rows, j] * np.sqrt(L2[j])
+    return out, arc
 
 
 def step_lengths(points: NDArray[np.floating]) -> NDArray[np.float64]:
@@ -88,6 +105,9 @@ class PathErrors:
     median_deviation_mm: float
     mean_step_length_mm: float
     n_points: int
+    start_gap_mm: float = float("nan")
+    end_gap_mm: float = float("nan")
+    coverage_pct: float = float("nan")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict; NaN (too few points) becomes None."""
@@ -111,8 +131,11 @@ def evaluate_points(points: NDArray[np.floating], true_polyline: NDArray[np.floa
     if n == 0:
         nan = float("nan")
         return PathErrors(nan, nan, nan, nan, nan, 0)
-    d = point_polyline_distances(p, true_polyline) * 1e3
+    d, arc = project_onto_polyline(p, true_polyline)
+    d = d * 1e3
     steps = step_lengths(p) * 1e3
+    v = np.asarray(true_polyline, dtype=np.float64)
+    total = float(np.sum(np.linalg.norm(np.diff(v, axis=0), axis=1)))
     return PathErrors(
         mean_deviation_mm=float(d.mean()),
         step_length_std_mm=step_length_std(p) * 1e3,
@@ -120,4 +143,9 @@ def evaluate_points(points: NDArray[np.floating], true_polyline: NDArray[np.floa
         median_deviation_mm=float(np.median(d)),
         mean_step_length_mm=float(steps.mean()) if len(steps) else float("nan"),
         n_points=n,
+        # A path that stops short of the stroke would make the robot stop short: the mean
+        # deviation cannot see that, these three figures do.
+        start_gap_mm=float(np.linalg.norm(p[0] - v[0])) * 1e3,
+        end_gap_mm=float(np.linalg.norm(p[-1] - v[-1])) * 1e3,
+        coverage_pct=100.0 * float(arc.max() - arc.min()) / total if total > 0 else float("nan"),
     )
