@@ -76,3 +76,19 @@ def test_look_at_points_z_at_target():
 
 def test_camera_dict_round_trip(cam):
     assert CameraModel.from_dict(cam.to_dict()) == cam
+
+
+def test_pca_normals_on_a_sphere_point_to_the_viewpoint():
+    from thermoteach_app.core.geometry import pca_normals
+
+    rng = np.random.default_rng(4)
+    d = rng.normal(size=(20000, 3))
+    centre = np.array([0.0, 0.0, 1.0])
+    sphere = centre + 0.1 * d / np.linalg.norm(d, axis=1, keepdims=True)
+    # queries on the half facing the origin (the sensor): analytic normal = radial, outward
+    q = sphere[sphere[:, 2] < 0.95][:50]
+    n = pca_normals(sphere, q, 0.01)
+    radial = (q - centre) / 0.1
+    np.testing.assert_allclose(n, radial, atol=0.01)
+    # too few neighbours gives NaN, never a guess
+    assert np.all(np.isnan(pca_normals(sphere[:2], q[:1], 0.01)))

@@ -292,3 +292,59 @@ def undistort_pixels(uv: F64, K: F64, dist: F64) -> F64:  # noqa: N803
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 1e-12)
     out = cv2.undistortPoints(pts, K, np.asarray(dist, float), R=None, P=None, criteria=crit)
     return out.reshape(-1, 2)
+
+
+def pca_normals(
+    points: ArrayLike,
+    queries: ArrayLike,
+    radius_m: float,
+    *,
+    viewpoint: ArrayLike = (0.0, 0.0, 0.0),
+    min_neighbours: int = 3,
+) -> F64:
+    """Surface normals at query positions from the PCA of the points within ``radius_m``.
+
+    Parameters
+    ----------
+    points:
+        (M, 3) surface points, metres, any frame.
+    queries:
+        (N, 3) positions where a normal is wanted, same frame.
+    radius_m:
+        Neighbourhood radius, metres.
+    viewpoint:
+        (3,) a point on the outer side of the surface (the sensor's optical centre, the origin
+        of the sensor frame); each normal is turned toward it.
+    min_neighbours:
+        Fewer neighbours than this, or a degenerate (collinear) neighbourhood, gives a NaN row.
+
+    Returns
+    -------
+    (N, 3) unit normals (the eigenvector of the smallest eigenvalue of the neighbourhood's
+    scatter), NaN where unresolved.
+
+    Examples
+    --------
+    >>> g = np.stack(np.meshgrid(np.linspace(-1, 1, 5), np.linspace(-1, 1, 5)), -1).reshape(-1, 2)
+    >>> plane = np.column_stack([g, np.full(len(g), 2.0)])
+    >>> (pca_normals(plane, [[0.0, 0.0, 2.0]], 1.5).round(6) + 0.0).tolist()
+    [[0.0, 0.0, -1.0]]
+    """
+    from scipy.spatial import cKDTree
+
+    pts = _as_points(points)
+    q = _as_points(queries, "queries")
+    vp = np.asarray(viewpoint, dtype=np.float64).reshape(3)
+    out = np.full((q.shape[0], 3), np.nan)
+    if len(pts) == 0 or len(q) == 0:
+        return out
+    for i, nb in enumerate(cKDTree(pts).query_ball_point(q, r=radius_m)):
+        if len(nb) < max(min_neighbours, 3):
+            continue
+        d = pts[nb] - pts[nb].mean(axis=0)
+        w, v = np.linalg.eigh(d.T @ d)
+        if w[1] <= 1e-12 * max(w[2], 1e-300):
+            continue
+        n = v[:, 0]
+        out[i] = n if np.dot(n, vp - q[i]) >= 0 else -n
+    return out

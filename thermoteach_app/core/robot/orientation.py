@@ -54,22 +54,15 @@ def estimate_normals(
     (N, 3) unit normals, pointing out of the surface toward ``viewpoint``; NaN rows where the
     neighbourhood is too small.
     """
-    from scipy.spatial import cKDTree
+    from thermoteach_app.core.geometry import pca_normals
 
-    pts = _as_n3(points, "points")
-    q = _as_n3(queries, "queries")
-    vp = np.asarray(viewpoint, dtype=np.float64).reshape(3)
-    tree = cKDTree(pts)
-    neighbours = tree.query_ball_point(q, r=radius_m)
-    out = np.full((q.shape[0], 3), np.nan)
-    for i, nb in enumerate(neighbours):
-        if len(nb) < min_neighbours:
-            continue
-        d = pts[nb] - pts[nb].mean(axis=0)
-        _, vecs = np.linalg.eigh(d.T @ d)
-        n = vecs[:, 0]
-        out[i] = n if np.dot(n, vp - q[i]) >= 0 else -n
-    return out
+    return pca_normals(
+        _as_n3(points, "points"),
+        _as_n3(queries, "queries"),
+        radius_m,
+        viewpoint=viewpoint,
+        min_neighbours=min_neighbours,
+    )
 
 
 def _project_unit(v: F64, z: F64) -> tuple[F64, NDArray[np.bool_]]:
