@@ -82,7 +82,7 @@ def test_pca_normals_on_a_sphere_point_to_the_viewpoint():
     from thermoteach_app.core.geometry import pca_normals
 
     rng = np.random.default_rng(4)
-    d = rng.normal(size=(20000, 3))
+    d = rng.normal(size=(80000, 3))  # about 200 points per 10 mm neighbourhood
     centre = np.array([0.0, 0.0, 1.0])
     sphere = centre + 0.1 * d / np.linalg.norm(d, axis=1, keepdims=True)
     # queries on the half facing the origin (the sensor): analytic normal = radial, outward
