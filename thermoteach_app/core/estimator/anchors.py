@@ -50,8 +50,14 @@ def hand_object_distances(
 ) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
     """Distance of each object point near the hand to its nearest hand point.
 
-    Only object points inside the hand's bounding box grown by ``max_distance_m`` are queried
-    (a cheap box test first: a whole object cloud has 10^5 points, the ring a few hundred).
+    Exact, searched coarse to fine: the object points inside the hand's bounding box grown by
+    ``max_distance_m`` (a cheap box test: a whole object cloud has 10^5 points, the ring a few
+    hundred), the hand points inside those points' box grown the same, then a grid of cells
+    ``max_distance_m`` wide keeps only the points with a point of the other set in a
+    neighbouring cell (:func:`~thermoteach_app.core.estimator._select.near_candidates`, which
+    never drops a pair closer than ``max_distance_m``); the k-d tree is built on the hand
+    points left. A hand approaching the object, or lifted off it, has 3e4 points of which a few
+    hundred lie near the surface: the tree over all of them cost 10 ms a frame.
 
     Parameters
     ----------
@@ -65,8 +71,33 @@ def hand_object_distances(
     Returns
     -------
     index, distance:
-        (K,) indices into ``object_points`` and (K,) their distances (metres), all below
-        ``max_distance_m``.
+        (K,) indices (ascending) into ``object_points`` and (K,) their distances (metres), all
+        below ``max_distance_m``.
+    """
+    from thermoteach_app.core.estimator._select import bounds, box_indices, near_candidates
+
+    lo, hi = bounds(hand_points)
+    near = box_indices(object_points, lo - max_distance_m, hi + max_distance_m)
+    if near.size == 0:
+        return near, np.empty(0)
+    grow = max_distance_m * (1.0 + 1e-6)
+    lo, hi = bounds(object_points, near)
+    hand_near = box_indices(hand_points, lo - grow, hi + grow)
+    near, hand_near = near_candidates(object_points, near, hand_points, hand_near, max_distance_m)
+    if near.size == 0:
+        return near, np.empty(0)
+    tree = cKDTree(hand_points[hand_near])
+    dist, _ = tree.query(object_points[near], k=1, distance_upper_bound=max_distance_m)
+    ok = np.isfinite(dist)
+    return near[ok], dist[ok]
+
+
+def hand_object_distances_plain(
+    object_points: NDArray[np.floating], hand_points: NDArray[np.floating], max_distance_m: float
+) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
+    """The same as :func:`hand_object_distances` by one k-d tree over all hand points.
+
+    The reference the coarse-to-fine search is tested against (slow: 10 ms for a whole hand).
     """
     from thermoteach_app.core.estimator._select import box_indices
 
@@ -75,14 +106,29 @@ def hand_object_distances(
     near = box_indices(object_points, lo, hi)
     if near.size == 0:
         return near, np.empty(0)
-    tree = cKDTree(hand_points)
-    dist, _ = tree.query(object_points[near], k=1, distance_upper_bound=max_distance_m)
+    dist, _ = cKDTree(hand_points).query(object_points[near], k=1, distance_upper_bound=max_distance_m)
     ok = np.isfinite(dist)
     return near[ok], dist[ok]
 
 
 def largest_cluster(points: NDArray[np.float64], link_m: float) -> NDArray[np.intp]:
-    """Indices of the largest set of points linked by steps of at most ``link_m`` (metres)."""
+    """Indices (ascending) of the largest set of points linked by steps of at most ``link_m`` (metres).
+
+    Of equally large sets, the one holding the lowest index.
+    """
+    from thermoteach_app.core.estimator._select import linked_roots
+
+    if not link_m > 0:  # only coincident points linked: the pair list is as cheap
+        return largest_cluster_plain(points, link_m)
+    roots = linked_roots(points, link_m)
+    if roots.size == 0:
+        return roots
+    # roots are each cluster's lowest index: argmax takes the first of equal counts
+    return np.flatnonzero(roots == np.argmax(np.bincount(roots)))
+
+
+def largest_cluster_plain(points: NDArray[np.float64], link_m: float) -> NDArray[np.intp]:
+    """The same as :func:`largest_cluster` from the list of all pairs (the tests' reference)."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 

@@ -133,9 +133,17 @@ def voxel_subsample(points: NDArray[np.floating], voxel_m: float) -> NDArray[np.
 
     Deterministic for the same input. Parameters: ``points`` (N, 3) metres; ``voxel_m`` > 0.
     """
-    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    from thermoteach_app.core.estimator._select import bounds
+
+    p = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
     if len(p) == 0:
         return np.empty(0, dtype=np.intp)
-    keys = np.floor((p - p.min(axis=0)) / voxel_m).astype(np.int64)
-    _, first = np.unique(keys, axis=0, return_index=True)
+    keys = np.floor((p - bounds(p)[0]) / voxel_m).astype(np.int64)
+    n = keys.max(axis=0) + 1
+    if float(n[0]) * float(n[1]) * float(n[2]) < 2.0**62:
+        # one int64 key per cube: the stable sort of np.unique keeps each cube's first point,
+        # as the row-wise unique does, at a fifth of its cost
+        _, first = np.unique((keys[:, 0] * n[1] + keys[:, 1]) * n[2] + keys[:, 2], return_index=True)
+    else:
+        _, first = np.unique(keys, axis=0, return_index=True)
     return np.sort(first)

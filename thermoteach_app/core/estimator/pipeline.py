@@ -42,6 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from thermoteach_app.core.estimator._select import nearest_distances
 from thermoteach_app.core.estimator._threads import numba_threads
 from thermoteach_app.core.estimator.anchors import Anchor, find_anchor
 from thermoteach_app.core.estimator.candidates import (
@@ -287,15 +288,16 @@ class ContactEstimator:
                     out.append(cp)
             return out
         self._history = [h for h in self._history if time_s - h.time_s <= cfg.pair_max_gap_s and not h.paired]
-        hand_tree = None
-        for prev in self._history:
+        lifted = None
+        if anchor is None and len(hand) and self._history:
+            # lifted: how far the hand is from each spot (brute force: a k-d tree over 3e4 hand
+            # points would cost 7 ms for these few queries)
+            lifted = nearest_distances(hand, np.array([h.anchor.position for h in self._history]))
+        for k, prev in enumerate(self._history):
             if anchor is not None:
                 away = float(np.linalg.norm(anchor.position - prev.anchor.position))
-            elif len(hand):
-                # lifted: how far the hand is from the spot (built only when needed: 10^4 points)
-                if hand_tree is None:
-                    hand_tree = cKDTree(hand)
-                away = float(hand_tree.query(prev.anchor.position, k=1)[0])
+            elif lifted is not None:
+                away = float(lifted[k])
             else:
                 away = np.inf
             if away >= cfg.pair_min_distance_m:
