@@ -21,10 +21,17 @@ from numpy.typing import ArrayLike, NDArray
 F64 = NDArray[np.float64]
 
 
-def _as_points(points: ArrayLike, name: str = "points") -> F64:
+def as_points3(points: ArrayLike, name: str = "points", *, finite: bool = False) -> F64:
+    """``points`` as an (N, 3) float64 array; ValueError naming ``name`` if it is not (N, 3).
+
+    With ``finite=True`` NaN or infinite coordinates are refused too (NaN is otherwise allowed:
+    it marks missing depth in back-projected images).
+    """
     arr = np.asarray(points, dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise ValueError(f"{name} must have shape (N, 3), got {arr.shape}")
+    if finite and not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} has non-finite values")
     return arr
 
 
@@ -102,13 +109,13 @@ class Transform:
 
     def apply(self, points_src: ArrayLike) -> F64:
         """Map (N, 3) points from ``src`` into ``dst`` (metres)."""
-        p = _as_points(points_src)
+        p = as_points3(points_src)
         # einsum is several times faster than ``p @ R.T`` on millions of points with this BLAS.
         return np.einsum("ij,kj->ki", self.rotation, p) + self.translation
 
     def apply_vectors(self, vectors_src: ArrayLike) -> F64:
         """Rotate (N, 3) direction vectors from ``src`` into ``dst``."""
-        return np.einsum("ij,kj->ki", self.rotation, _as_points(vectors_src, "vectors"))
+        return np.einsum("ij,kj->ki", self.rotation, as_points3(vectors_src, "vectors"))
 
     def to_dict(self) -> dict[str, Any]:
         return {"src": self.src, "dst": self.dst, "matrix": self.matrix.tolist()}
@@ -194,7 +201,7 @@ class CameraModel:
         z:
             (N,) depth along the optical axis in metres.
         """
-        p = _as_points(points_cam)
+        p = as_points3(points_cam)
         return project_points(p, self.K, self.dist_array)
 
     def pixel_rays(self) -> F64:
@@ -332,8 +339,8 @@ def pca_normals(
     """
     from scipy.spatial import cKDTree
 
-    pts = _as_points(points)
-    q = _as_points(queries, "queries")
+    pts = as_points3(points)
+    q = as_points3(queries, "queries")
     vp = np.asarray(viewpoint, dtype=np.float64).reshape(3)
     out = np.full((q.shape[0], 3), np.nan)
     if len(pts) == 0 or len(q) == 0:

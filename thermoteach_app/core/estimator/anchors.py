@@ -16,6 +16,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from thermoteach_app.core.geometry import as_points3
+
 
 @dataclass(frozen=True)
 class Anchor:
@@ -34,15 +36,6 @@ class Anchor:
     position: NDArray[np.float64]
     ring_size: int
     touch_distance_m: float
-
-
-def _check_points(points: NDArray[np.floating], name: str) -> NDArray[np.float64]:
-    p = np.asarray(points, dtype=np.float64)
-    if p.ndim != 2 or p.shape[1] != 3:
-        raise ValueError(f"{name} must be (N, 3) metres, got shape {p.shape}")
-    if not np.all(np.isfinite(p)):
-        raise ValueError(f"{name} has non-finite coordinates")
-    return p
 
 
 def hand_object_distances(
@@ -187,8 +180,8 @@ def find_anchor(
     Anchor or None
         No hand, no object, a hovering hand or no ring give None: never a guessed point.
     """
-    obj = _check_points(object_points, "object_points")
-    hand = _check_points(hand_points, "hand_points")
+    obj = as_points3(object_points, "object_points", finite=True)
+    hand = as_points3(hand_points, "hand_points", finite=True)
     if not 0 <= ring_inner_m < ring_outer_m:
         raise ValueError(f"need 0 <= ring_inner_m < ring_outer_m, got {ring_inner_m}, {ring_outer_m}")
     if near is not None and len(obj) and len(hand):

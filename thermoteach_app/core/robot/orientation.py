@@ -12,17 +12,10 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from thermoteach_app.core.geometry import as_points3, pca_normals
+
 F64 = NDArray[np.float64]
 RollMode = Literal["path", "fixed"]
-
-
-def _as_n3(a: ArrayLike, name: str) -> F64:
-    arr = np.asarray(a, dtype=np.float64)
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise ValueError(f"{name} must have shape (N, 3), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} has non-finite values")
-    return arr
 
 
 def estimate_normals(
@@ -54,11 +47,9 @@ def estimate_normals(
     (N, 3) unit normals, pointing out of the surface toward ``viewpoint``; NaN rows where the
     neighbourhood is too small.
     """
-    from thermoteach_app.core.geometry import pca_normals
-
     return pca_normals(
-        _as_n3(points, "points"),
-        _as_n3(queries, "queries"),
+        as_points3(points, "points", finite=True),
+        as_points3(queries, "queries", finite=True),
         radius_m,
         viewpoint=viewpoint,
         min_neighbours=min_neighbours,
@@ -103,14 +94,14 @@ def tool_rotations(
     about z never jumps by more than the path turns: rows where the reference degenerates carry
     the neighbouring x axis over.
     """
-    nrm = _as_n3(normals, "normals")
+    nrm = as_points3(normals, "normals", finite=True)
     n = nrm.shape[0]
     z = -nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
     ref = np.asarray(reference_x, dtype=np.float64).reshape(3)
     if mode == "path":
         if positions is None:
             raise ValueError("mode='path' needs the waypoint positions")
-        p = _as_n3(positions, "positions")
+        p = as_points3(positions, "positions", finite=True)
         if p.shape[0] != n:
             raise ValueError(f"positions has {p.shape[0]} rows, normals {n}")
         if n >= 2:
