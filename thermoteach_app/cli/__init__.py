@@ -23,6 +23,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "thermoteach_app.cli.record",
     "thermoteach_app.cli.info",
     "thermoteach_app.cli.process",
+    "thermoteach_app.cli.train_segmenter",
     "thermoteach_app.cli.robot",
     "thermoteach_app.cli.calibrate",
 )

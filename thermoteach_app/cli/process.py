@@ -45,10 +45,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--method", choices=METHODS, default="divergence", help="estimator (default: divergence)")
     p.add_argument(
         "--segmentation",
-        choices=("classical", "truth"),
+        choices=("classical", "truth", "network"),
         default="classical",
-        help="hand/object segmentation: classical (temperature, colour, geometry) or the recording's "
-        "ground-truth labels (simulated recordings)",
+        help="hand/object segmentation: classical (temperature, colour, geometry), the recording's "
+        "ground-truth labels (simulated recordings) or network (the shipped RandLA-Net)",
     )
     p.add_argument(
         "--points", type=int, default=None, metavar="N", help="keep N points evenly spread in time"

@@ -11,6 +11,8 @@ from thermoteach_app.core.estimator.laplacian import (
 )
 from thermoteach_app.core.frames import Frame, FrameTruth, FusedCloud, Label, Rig, StrokeTruth
 from thermoteach_app.core.geometry import CameraModel, Transform
+from thermoteach_app.core.segmentation import segment
 
 __all__ = ["CameraModel", "Frame", "FrameTruth", "FusedCloud", "Label", "Rig", "StrokeTruth", "Transform"]
+__all__ += ["segment"]
 __all__ += ["LaplacianConfig", "LaplacianStencil", "build_laplacian_stencil", "surface_laplacian"]

@@ -2,8 +2,9 @@
 
 One entry point, :func:`segment`, dispatches to a method: ``"classical"`` (temperature, colour
 and geometry against a static background model: :mod:`.classical`) or ``"truth"`` (the
-simulator's per-pixel labels: :mod:`.truth`). A learned segmenter (RandLA-Net) goes behind the
-same function later.
+simulator's per-pixel labels: :mod:`.truth`) or ``"network"`` (a RandLA-Net on the XYZ-RGB-T
+cloud: :mod:`.network`, trained by :mod:`.training` on the simulated cell; torch is imported
+only when it runs).
 """
 
 from thermoteach_app.core.segmentation.classical import (

@@ -1,0 +1,207 @@
+"""Network segmentation of a fused cloud: a trained RandLA-Net and the region-of-interest strategy.
+
+A full-resolution frame has a million points, most of them table. The network runs twice,
+each time on a voxel subsample (:mod:`.sampling`) at the density it was trained for:
+
+1. the whole cloud at ``coarse_voxel_m`` (8 mm, at most 16k points): background, object and
+   a rough hand;
+2. the points inside the box around the rough hand grown by ``roi_margin_m`` (30 mm), at
+   ``roi_voxel_m`` (2 mm, at most 32k points): the hand's boundary.
+
+Every point of the full cloud takes the label of its voxel's representative (inside the box
+from pass 2, elsewhere from pass 1), or of the nearest one where the cap dropped it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from thermoteach_app.core.frames import FusedCloud, Label
+from thermoteach_app.core.segmentation.network.features import (
+    FEATURE_SETS,
+    ambient_estimate_c,
+    check_feature_set,
+    point_features,
+)
+from thermoteach_app.core.segmentation.network.graph import build_pyramid, to_tensors
+from thermoteach_app.core.segmentation.network.model import RandLANet, RandLANetConfig
+from thermoteach_app.core.segmentation.network.sampling import box_mask, voxel_sample
+from thermoteach_app.core.segmentation.network.weights import SHIPPED_WEIGHTS, WeightsError, read_weights
+
+
+@dataclass(frozen=True)
+class InferenceConfig:
+    """How a cloud is subsampled for the network (see the module docstring).
+
+    ``roi=False`` runs pass 1 only, on ``coarse_voxel_m`` and ``coarse_max_points``: set both to
+    segment a whole cloud at one density (the benchmark's paper-sized configuration does).
+    """
+
+    coarse_voxel_m: float = 0.008
+    coarse_max_points: int = 16384
+    roi: bool = True
+    roi_voxel_m: float = 0.002
+    roi_max_points: int = 32768
+    roi_margin_m: float = 0.03
+    seed: int = 0
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+class SegmentationModel:
+    """A RandLA-Net with its feature set, metadata and inference parameters.
+
+    Parameters
+    ----------
+    net:
+        The network (its ``config.in_features`` must match ``features``).
+    features:
+        A feature set name (:data:`~.features.FEATURE_SETS`).
+    metadata:
+        The weights' metadata record (empty for an untrained model).
+    inference:
+        Subsampling parameters; default those of the metadata, else :class:`InferenceConfig`.
+    device:
+        ``"cpu"`` or ``"cuda"``; CUDA is used when asked and available, else the CPU.
+    """
+
+    def __init__(
+        self,
+        net: RandLANet,
+        features: str,
+        metadata: dict[str, Any] | None = None,
+        inference: InferenceConfig | None = None,
+        device: str = "cpu",
+    ) -> None:
+        n = check_feature_set(features)
+        if net.config.in_features != n:
+            raise ValueError(f"the network takes {net.config.in_features} features, {features!r} has {n}")
+        self.metadata = dict(metadata or {})
+        self.features = features
+        if inference is None and "inference" in self.metadata:
+            inference = InferenceConfig(**self.metadata["inference"])
+        self.inference = inference or InferenceConfig()
+        self.net = net.eval()
+        self.device = "cpu"
+        self.to(device)
+
+    def to(self, device: str) -> SegmentationModel:
+        """Move the network to ``device`` (``"cuda"`` only when available, else the CPU)."""
+        import torch
+
+        dev = "cuda" if str(device).startswith("cuda") and torch.cuda.is_available() else "cpu"
+        self.net.to(dev)
+        self.device = dev
+        return self
+
+    @classmethod
+    def load(cls, path: str | Path, *, features: str | None = None, device: str = "cpu") -> SegmentationModel:
+        """Load a weights file (:func:`~.weights.read_weights`); ``features`` checks the feature set."""
+        state, meta = read_weights(path)
+        if features is not None and features != meta["features"]:
+            raise WeightsError(
+                path,
+                f"the weights take {meta['features']!r} ({FEATURE_SETS[meta['features']]} features), "
+                f"not {features!r} ({FEATURE_SETS.get(features, '?')} features)",
+            )
+        try:
+            net = RandLANet(RandLANetConfig.from_dict(meta["network"]))
+            net.load_state_dict(state)
+        except (RuntimeError, TypeError, ValueError, KeyError) as exc:
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise WeightsError(
+                path, f"the weights do not fit the network in the metadata ({first[:120]})"
+            ) from None
+        return cls(net, meta["features"], meta, device=device)
+
+    def predict(self, cloud: FusedCloud, ambient_c: float, seed: int = 0) -> NDArray[np.int8]:
+        """Labels of every point of a (sub)cloud in one network pass (no subsampling).
+
+        Parameters
+        ----------
+        cloud:
+            The points (sensor frame).
+        ambient_c:
+            The scene's ambient estimate, C (:func:`~.features.ambient_estimate_c` of the whole cloud).
+        seed:
+            Seed of the random downsampling.
+        """
+        import torch
+
+        if len(cloud) == 0:
+            return np.empty(0, np.int8)
+        cfg = self.net.config
+        xyz, feats = point_features(cloud, self.features, ambient_c)
+        pyr = build_pyramid(xyz, len(cfg.widths), cfg.k, cfg.ratio, np.random.default_rng(seed))
+        xs, ne, po, up = to_tensors([pyr], self.device)
+        f = torch.from_numpy(feats[pyr.order][None]).to(self.device)
+        with torch.inference_mode():
+            logits = self.net(f, xs, ne, po, up)
+        pred = logits[0].argmax(dim=1).cpu().numpy().astype(np.int8)
+        out = np.empty(len(cloud), np.int8)
+        out[pyr.order] = pred
+        return out
+
+    def segment(self, cloud: FusedCloud) -> NDArray[np.int8]:
+        """(N,) int8 :class:`~thermoteach_app.core.frames.Label` of every point (two passes)."""
+        n = len(cloud)
+        if n == 0:
+            return np.empty(0, np.int8)
+        inf = self.inference
+        rng = np.random.default_rng(inf.seed)
+        ambient = ambient_estimate_c(cloud)
+        coarse = voxel_sample(cloud.xyz, inf.coarse_voxel_m, inf.coarse_max_points, rng)
+        labels = coarse.carry(self.predict(cloud.subset(coarse.keep), ambient, inf.seed))
+        if not inf.roi:
+            return labels
+        hand = labels == int(Label.HAND)
+        if not hand.any():
+            return labels
+        roi = np.flatnonzero(box_mask(cloud.xyz, cloud.xyz[hand], inf.roi_margin_m))
+        fine = voxel_sample(cloud.xyz[roi], inf.roi_voxel_m, inf.roi_max_points, rng)
+        sub = cloud.subset(roi[fine.keep])
+        labels[roi] = fine.carry(self.predict(sub, ambient, inf.seed + 1))
+        return labels
+
+
+_SHIPPED: dict[str, SegmentationModel] = {}
+
+
+def shipped_model(device: str = "cpu") -> SegmentationModel:
+    """The shipped XYZ-RGB-T model (loaded once per device)."""
+    if device not in _SHIPPED:
+        _SHIPPED[device] = SegmentationModel.load(SHIPPED_WEIGHTS, device=device)
+    return _SHIPPED[device]
+
+
+def segment_network(
+    cloud: FusedCloud, model: SegmentationModel | str | Path | None = None, device: str = "cpu"
+) -> NDArray[np.int8]:
+    """Hand/object/background labels of every point from the network.
+
+    Parameters
+    ----------
+    cloud:
+        A fused cloud (sensor frame).
+    model:
+        A :class:`SegmentationModel`, the path of a weights file, or None for the shipped weights.
+    device:
+        ``"cpu"`` or ``"cuda"`` (used when available).
+
+    Returns
+    -------
+    (N,) int8 labels (:class:`~thermoteach_app.core.frames.Label`).
+    """
+    if model is None:
+        m = shipped_model(device)
+    elif isinstance(model, SegmentationModel):
+        m = model.to(device)
+    else:
+        m = SegmentationModel.load(model, device=device)
+    return m.segment(cloud)
