@@ -115,9 +115,7 @@ class SharedMLP(nn.Module):
     def __init__(self, c_in: int, c_out: int, *, activation: bool = True) -> None:
         super().__init__()
         self.linear = nn.Linear(c_in, c_out)
-        # momentum 0.1 (torch's default), not the authors' 0.01: a run of a few hundred steps
-        # on 2 CPU cores leaves 0.01's running statistics far behind the trained weights
-        self.norm = nn.BatchNorm1d(c_out, eps=1e-6, momentum=0.1)
+        self.norm = nn.BatchNorm1d(c_out, eps=1e-6, momentum=0.01)
         self.activation = activation
 
     def forward(self, x: Tensor) -> Tensor:

@@ -36,9 +36,7 @@ class TrainConfig:
     epochs:
         Passes over the training point sets (one crop of each per pass).
     batch_size, crop_points:
-        Crops per step and points per crop. 16384 points hold most coarse point sets whole
-        (at most 16384 by default) and most hand boxes, so that the network trains on the
-        extents it sees at inference.
+        Crops per step and points per crop.
     lr, lr_decay:
         Adam's initial learning rate and its factor per epoch.
     max_minutes:
@@ -50,8 +48,8 @@ class TrainConfig:
     """
 
     epochs: int = 20
-    batch_size: int = 2
-    crop_points: int = 16384
+    batch_size: int = 4
+    crop_points: int = 8192
     lr: float = 0.01
     lr_decay: float = 0.9
     max_minutes: float | None = None
