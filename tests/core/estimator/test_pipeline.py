@@ -326,3 +326,69 @@ def test_a_region_covered_by_the_palm_is_decided_once_uncovered():
         lost += once.step(*f)
     lost += once.finish()
     assert len(lost) < len(pts)
+
+
+def _lifted_trace_temperature(
+    points, finger_x, lift_x, *, speed=0.03, sigma=0.004, amp0=7.0, dwell=0.4, patch_m=0.004
+):
+    """A straight trace along +x on y = 0 whose finger lifted at ``lift_x`` (``finger_x`` runs on
+    with time, laying no heat beyond the lift). A point is heated while the contact patch
+    (radius ``patch_m``) passes over it: fully a patch radius behind the finger's last centre,
+    half at it, not at all a patch radius ahead; the excess decays with the age as in
+    :func:`trace_temperature`."""
+    x, y = points[:, 0], points[:, 1]
+    end = min(finger_x, lift_x)
+    tau = np.maximum(finger_x - np.minimum(x, end), 0.0) / speed
+    covered = np.clip((end + patch_m - x) / (2 * patch_m), 0.0, 1.0)
+    amp = amp0 * np.sqrt(dwell / (tau + dwell)) * covered
+    return 22.0 + amp * np.exp(-(y**2) / (2 * sigma**2))
+
+
+def test_a_fingertip_hidden_by_the_hand_is_followed_and_confirmed_by_the_heat():
+    # the finger slides along +x at 30 mm/s; in frames 10-14 the knuckles hide it and the spot
+    # from the sensor (no fingertip points, no object points around it), it lifts after frame
+    # 14 while still hidden (frames 15-19), then the hand leaves: the trace ends at frame 14
+    rng = np.random.default_rng(6)
+    lift_x = -0.03 + 0.003 * 14
+    knuckles = capsule_finger_points((0.0, 0.0), gap_m=0.04, spacing_m=0.001)
+    frames, truth_x = [], {}
+    for i in range(30):
+        fx = -0.03 + 0.003 * i
+        obj = plane_points(0.06, 0.0008, jitter_m=0.0001, seed=i)
+        if i < 10:
+            obj = visible(obj, (fx, 0.0))
+            hand = capsule_finger_points((fx, 0.0), spacing_m=0.001)
+        elif i < 20:
+            obj = obj[np.hypot(obj[:, 0] - fx, obj[:, 1]) > 0.012]
+            hand = knuckles + [fx, 0.0, 0.0]
+        else:
+            hand = np.empty((0, 3))
+        if i < 15:
+            truth_x[i] = fx
+        t = _lifted_trace_temperature(obj, fx, min(fx, lift_x)) + rng.normal(0.0, 0.03, len(obj))
+        frames.append((i, i / 10.0, obj, t, hand))
+    for method in ("divergence", "spatiotemporal"):
+        cfg = EstimatorConfig(method=method)
+        est = ContactEstimator(cfg)
+        pts = []
+        for f in frames:
+            pts += est.step(*f)
+        pts += est.finish()
+        got = {p.frame_index: p for p in pts}
+        hidden = {k for k, p in got.items() if p.source == "hidden"}
+        assert est.stats.frames_hidden >= 5, method
+        # every hidden touch frame got its point from the heat, none after the lift
+        assert hidden == set(range(10, 15)), (method, sorted(hidden))
+        for k in hidden:
+            p = got[k].position
+            assert abs(p[1]) < 0.0015, (method, k, p)
+            assert abs(p[0] - truth_x[k]) < 0.002, (method, k, p[0], truth_x[k])
+            assert abs(p[2] - Z0) < 0.0005
+        assert not (set(got) & set(range(15, 30)))
+        # without following the hidden finger those frames get nothing
+        off = ContactEstimator(cfg.replace(hidden_max_s=0.0))
+        lost = []
+        for f in frames:
+            lost += off.step(*f)
+        lost += off.finish()
+        assert not ({p.frame_index for p in lost} & set(range(10, 15)))

@@ -111,6 +111,21 @@ class EstimatorConfig:
         (``source="anchor"``, half the confidence) instead of none. Default True: seen from
         above with the hand trailing over the trace, the hand hides it until the finger lifts;
         the fitted fingertip still says where it touched (0.3-0.7 mm on simulated strokes).
+    hidden_max_s, hidden_min_strength, hidden_reach_m,
+    hidden_end_fraction:
+        With ``fingertip`` anchors and a heat method: after a touch, frames in which the
+        fingertip cannot be seen at all (no capsule fits: the knuckles or the wrist hide it
+        from the 3D sensor, or its depth shadow swallows it) while the spot it was heading for
+        is not visible either are followed for up to ``hidden_max_s`` (default 1 s). Their
+        finger positions are predicted (between the touches around them, or onward along the
+        last direction and speed), and each becomes a contact point only where the heat trace
+        left there confirms it: the ridge's strength (the most negative divergence within
+        ``hidden_reach_m`` of the predicted point, default 3 mm) at least ``hidden_min_strength``
+        (default 0.5) of the median of the touches seen, and the temperature's excess over
+        ambient there at least ``hidden_end_fraction`` (default 0.4) of the trace's just
+        behind it (where the finger lifted, half the trace's heat; a patch radius beyond, none).
+        Seen from 45 degrees, the hand
+        leaning against the direction of travel of an arc hid the last 17 mm. 0 turns it off.
     region_retry_s:
         Time between two attempts at a waiting region (0.1 s: one frame at 10 Hz, a bound on
         the cost at 60 Hz).
@@ -245,6 +260,10 @@ class EstimatorConfig:
     region_max_age_s: float = 3.0
     region_retry_s: float = 0.1
     anchor_fallback: bool = True
+    hidden_max_s: float = 1.0
+    hidden_min_strength: float = 0.5
+    hidden_reach_m: float = 0.003
+    hidden_end_fraction: float = 0.4
     footprint_radius_m: float = 0.004
     min_footprint_visible: float = 0.5
     hand_margin_m: float = 0.003
@@ -320,6 +339,10 @@ class EstimatorConfig:
             "ring_inner_m",
             "candidate_tolerance_spacings",
             "region_retry_s",
+            "hidden_max_s",
+            "hidden_min_strength",
+            "hidden_reach_m",
+            "hidden_end_fraction",
             "min_footprint_visible",
             "lateral_slab_m",
             "hand_margin_m",

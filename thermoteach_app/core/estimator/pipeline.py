@@ -85,7 +85,10 @@ class ContactPoint:
     source:
         ``"heat"``: decided from the heat trace (or the anchor itself for method ``anchor``);
         ``"anchor"``: the fingertip's anchor, because the spot stayed hidden (the hand over
-        the fresh trace) or the finger never moved on from it (``anchor_fallback``).
+        the fresh trace) or the finger never moved on from it (``anchor_fallback``);
+        ``"hidden"``: a frame whose fingertip was hidden from the 3D sensor, its position
+        predicted from the touches around it and confirmed by the heat trace left there
+        (``hidden_max_s``; half the confidence).
     """
 
     frame_index: int
@@ -108,6 +111,10 @@ class _FrameState:
     #: attempts to decide its region so far, and the earliest time of the next one (s)
     tries: int = 0
     next_try_s: float = -np.inf
+    #: the fingertip was hidden in this frame: its anchor is predicted (``hidden_max_s``), with
+    #: the direction of travel it was predicted along (unit, or None)
+    predicted: bool = False
+    travel: NDArray[np.float64] | None = None
 
     density: float | None = None
 
@@ -161,6 +168,12 @@ class EstimatorStats:
         Touch frames without a pair (the finger never moved far enough in time: it rested).
     anchor_fallbacks:
         Expired or unpaired frames given their fingertip anchor as the contact point.
+    frames_hidden:
+        Frames after a touch in which the fingertip was hidden from the 3D sensor and
+        followed by prediction (``hidden_max_s``).
+    hidden_confirmed:
+        Of those, the frames whose predicted contact the heat trace confirmed (points with
+        ``source="hidden"``).
     points:
         Contact points returned.
     """
@@ -174,6 +187,8 @@ class EstimatorStats:
     regions_expired: int = 0
     regions_unpaired: int = 0
     anchor_fallbacks: int = 0
+    frames_hidden: int = 0
+    hidden_confirmed: int = 0
     points: int = 0
 
     def to_dict(self) -> dict[str, int]:
@@ -304,6 +319,16 @@ class ContactEstimator:
         self._track: list[tuple[int, float, NDArray[np.float64]]] = []
         self._smoother = None
         self.stats = EstimatorStats()
+        #: the fingertip hidden after a touch (``hidden_max_s``): the last touch seen, the
+        #: finger's motion then (:meth:`_track_motion`), the hidden frames (index, time s, predicted position,
+        #: object points around it), and the ridge strengths of the touches seen (K/m^2)
+        self._last_touch: _FrameState | None = None
+        self._hidden_motion: NDArray[np.float64] | None = None
+        self._hidden: list[tuple[int, float, NDArray[np.float64], NDArray[np.float64]]] = []
+        self._strengths: list[float] = []
+        #: "touch", "hover" (a fingertip above the surface), "unseen" (a hand, no fingertip)
+        #: or "none" (no hand): the last frame's verdict
+        self._verdict = "none"
         cfg = self.config
         if cfg.method == "spatiotemporal" and cfg.smooth_track:
             from thermoteach_app.core.estimator.smoothing import FixedLagSmoother
@@ -429,6 +454,8 @@ class ContactEstimator:
                     out.append(cp)
             return out
         keep: list[_FrameState] = []
+        if cfg.hidden_max_s > 0 and cfg.anchor_method == "fingertip" and cfg.method != "temperature":
+            keep += self._follow_hidden(frame_index, time_s, anchor, hand, geometry, obj)
         for h in self._history:
             if h.paired:
                 continue
@@ -470,6 +497,172 @@ class ContactEstimator:
             self._history.append(_FrameState(frame_index, float(time_s), anchor, obj[idx]))
         return out
 
+    def _follow_hidden(
+        self,
+        index: int,
+        time_s: float,
+        anchor: Anchor | None,
+        hand: NDArray[np.float64],
+        surface: NDArray[np.float64],
+        obj: NDArray[np.float64],
+    ) -> list[_FrameState]:
+        """Follow a fingertip hidden after a touch (``hidden_max_s``); returns the frames to pair.
+
+        A frame joins the hidden run when a hand is there, no fingertip is seen, and the spot
+        the finger was heading for is not visible either (the hand or its depth shadow covers
+        it): the finger may still be sliding. The run ends with the next touch (its frames are
+        placed between the two touches), or when the spot is seen, the fingertip is seen above
+        the surface, the hand leaves or ``hidden_max_s`` passes (placed onward along the last
+        velocity). Either way the heat decides each frame later, as for any touch.
+        """
+        cfg = self.config
+        if anchor is not None:
+            out = self._close_hidden(anchor) if self._hidden else []
+            self._last_touch = _FrameState(index, time_s, anchor, np.empty((0, 3)))
+            self._hidden_motion = None
+            return out
+        last = self._last_touch
+        if last is None:
+            return []
+        if self._verdict == "unseen" and time_s - last.time_s <= cfg.hidden_max_s:
+            if self._hidden_motion is None:
+                self._hidden_motion = self._track_motion(last.time_s)
+            dt = time_s - last.time_s
+            pos = self._hidden_motion.T @ np.array([1.0, dt, dt * dt])
+            near = obj[sphere_indices(obj, pos, cfg.neighbourhood_radius_m + 0.01)]
+            if not self._spot_visible(pos, surface, near):
+                self._hidden.append((index, time_s, pos, near))
+                self.stats.frames_hidden += 1
+                return []
+        out = self._close_hidden(None)
+        self._last_touch = None  # the run is over: nothing later is followed from that touch
+        return out
+
+    def _track_motion(self, time_s: float) -> NDArray[np.float64]:
+        """The finger's motion up to ``time_s``, fitted to the recent anchors.
+
+        (3, 3) coefficients c of p(t) = c0 + c1 dt + c2 dt^2 (metres, seconds;
+        dt = t - ``time_s``): a least-squares quadratic over the anchors of
+        the last second (curved strokes: an arc of 50 mm radius leaves a straight prediction
+        2 mm off after 15 mm), linear over less than 0.5 s of them, at rest over less than 0.1 s.
+        """
+        recent = [(t, p) for _, t, p in self._track if time_s - 1.0 <= t <= time_s]
+        if not recent:
+            assert self._last_touch is not None
+            return np.array([self._last_touch.anchor.position, np.zeros(3), np.zeros(3)])
+        t = np.array([r[0] for r in recent]) - time_s
+        p = np.array([r[1] for r in recent])
+        span = float(t[-1] - t[0])
+        degree = 2 if span >= 0.5 and len(t) >= 5 else 1 if span >= 0.1 else 0
+        coeffs = np.zeros((3, 3))
+        design = np.vander(t, degree + 1, increasing=True)
+        sol, *_ = np.linalg.lstsq(design, p, rcond=None)
+        coeffs[: degree + 1] = sol
+        return coeffs
+
+    def _spot_visible(
+        self, pos: NDArray[np.float64], surface: NDArray[np.float64], near: NDArray[np.float64]
+    ) -> bool:
+        """Whether the footprint around ``pos`` is seen in this frame (half its points at the spacing)."""
+        cfg = self.config
+        assert self._last_touch is not None
+        ref = self._last_touch
+        # the surface's density near the last touch, from this frame's points there
+        density = _FrameState(ref.index, ref.time_s, ref.anchor, near).surface_density()
+        if density <= 0:
+            return False
+        seen = len(sphere_indices(surface, pos, cfg.footprint_radius_m))
+        return seen >= max(cfg.min_footprint_visible, 0.5) * np.pi * cfg.footprint_radius_m**2 * density
+
+    def _close_hidden(self, anchor: Anchor | None) -> list[_FrameState]:
+        """The hidden run's frames as touches with predicted anchors (see :meth:`_follow_hidden`)."""
+        cfg = self.config
+        last = self._last_touch
+        out: list[_FrameState] = []
+        if last is None or not self._hidden:
+            self._hidden = []
+            return out
+        a0 = last.anchor.position
+        motion = self._hidden_motion if self._hidden_motion is not None else np.zeros((3, 3))
+        chord_travel: NDArray[np.float64] | None = None
+        if anchor is not None:
+            t1 = self._track[-1][1] if self._track else self._hidden[-1][1]
+            chord = anchor.position - a0
+            if np.linalg.norm(chord) >= cfg.travel_chord_m:
+                chord_travel = chord / np.linalg.norm(chord)
+        for index, t, pos, near in self._hidden:
+            travel = chord_travel
+            if anchor is not None:
+                w = (t - last.time_s) / max(t1 - last.time_s, 1e-9)
+                pos = a0 + w * (anchor.position - a0)
+            else:
+                v = motion[1] + 2.0 * motion[2] * (t - last.time_s)
+                speed = float(np.linalg.norm(v))
+                travel = v / speed if speed > 0.002 else None
+            sphere = near[sphere_indices(near, pos, cfg.neighbourhood_radius_m)]
+            predicted = Anchor(
+                position=pos,
+                ring_size=0,
+                touch_distance_m=last.anchor.touch_distance_m,
+                finger_radius_m=last.anchor.finger_radius_m,
+                normal=last.anchor.normal,
+            )
+            out.append(_FrameState(index, t, predicted, sphere, predicted=True, travel=travel))
+        self._hidden = []
+        return out
+
+    def _ridge_strength(
+        self, prev: _FrameState, pts: NDArray[np.float64], divergence: NDArray[np.float64]
+    ) -> float:
+        """The heat ridge's strength at the frame's anchor.
+
+        Minus the 10th percentile of the divergence (K/m^2) of the region's points within
+        ``hidden_reach_m`` of it; NaN with fewer than 3 such points.
+        """
+        cfg = self.config
+        rel = pts - prev.anchor.position
+        ok = (np.sum(rel**2, axis=1) <= cfg.hidden_reach_m**2) & np.isfinite(divergence)
+        if np.count_nonzero(ok) < 3:
+            return float("nan")
+        return float(-np.percentile(divergence[ok], 10))
+
+    def _trace_reaches(
+        self,
+        prev: _FrameState,
+        points: NDArray[np.float64],
+        temperature_c: NDArray[np.float64],
+        ambient_c: float,
+    ) -> bool:
+        """Whether the trace behind a predicted anchor reaches it, or ends before it (a hidden lift).
+
+        A point of the track is heated while the contact patch passes over it: fully where the
+        whole patch passed, half at the point where the finger lifted, not at all a patch
+        radius beyond it. Within that cap the divergence still reads as a ridge, the
+        temperature does not: the excess over ambient at the anchor (the median of its 5
+        nearest points, within 2 mm) must reach ``hidden_end_fraction`` of the warmest excess
+        on the track 2-10 mm behind it. True without a direction of travel (the finger rested)
+        or where the trace behind is not seen.
+        """
+        cfg = self.config
+        travel = self._travel_direction(prev)
+        if travel is None:
+            return True
+        a = prev.anchor.position
+
+        def excess(c: NDArray[np.float64]) -> float:
+            # the nearest points only: a disc as wide as the cap would reach back over the
+            # trace's warm part
+            d2 = np.sum((points - c) ** 2, axis=1)
+            if len(d2) < 5:
+                return np.nan
+            k = np.argpartition(d2, 4)[:5]
+            return float(np.median(temperature_c[k])) - ambient_c if d2[k].max() <= 0.002**2 else np.nan
+
+        behind = [excess(a - d * travel) for d in (0.002, 0.004, 0.006, 0.008, 0.010)]
+        if not np.isfinite(behind).any():
+            return True
+        return excess(a) >= cfg.hidden_end_fraction * float(np.nanmax(behind))
+
     def _give_up(self, h: _FrameState, decided_at: int) -> list[ContactPoint]:
         """A frame whose region was never decided: counted, and its anchor when ``anchor_fallback``."""
         cfg = self.config
@@ -477,7 +670,8 @@ class ContactEstimator:
             self.stats.regions_expired += 1
         else:
             self.stats.regions_unpaired += 1
-        if not (cfg.anchor_fallback and cfg.anchor_method == "fingertip"):
+        if h.predicted or not (cfg.anchor_fallback and cfg.anchor_method == "fingertip"):
+            # a predicted anchor is not a measurement: without the heat's word, no point
             return []
         n = h.anchor.normal
         if n is None:
@@ -500,8 +694,10 @@ class ContactEstimator:
                 tip = find_fingertip(obj, hand, radius_bounds_m=cfg.finger_radius_bounds_m, near=last)
             if tip is None:
                 tip = find_fingertip(obj, hand, radius_bounds_m=cfg.finger_radius_bounds_m)
+            self._verdict = "none" if len(hand) == 0 else "unseen" if tip is None else "hover"
             if tip is None or not tip.gap_m < cfg.touch_gap_m:
                 return None
+            self._verdict = "touch"
             return Anchor(
                 position=tip.anchor,
                 ring_size=tip.n_tip_points,
@@ -640,6 +836,18 @@ class ContactEstimator:
             divergence = stencil.apply(lt)
             if not np.isfinite(divergence).any():
                 return False, None
+            if cfg.hidden_max_s > 0 and cfg.anchor_method == "fingertip":
+                strength = self._ridge_strength(prev, pts, divergence)
+                if prev.predicted:
+                    if not np.isfinite(strength):
+                        return False, None  # the spot's divergence not resolved yet: later
+                    ref = float(np.median(self._strengths)) if self._strengths else np.nan
+                    if not strength >= cfg.hidden_min_strength * ref:
+                        return True, None  # decided: no trace where the hidden finger was predicted
+                    if not self._trace_reaches(prev, lp, lt, float(np.median(temp))):
+                        return True, None  # the cap beyond the trace's end: the finger had lifted
+                elif np.isfinite(strength):
+                    self._strengths = (self._strengths + [strength])[-50:]
         if cfg.method == "spatiotemporal":
             assert divergence is not None
             self._pending.append(
@@ -686,9 +894,20 @@ class ContactEstimator:
             pos = self._lateral_only(
                 prev, pos, pts if smooth_lik else None, likelihood if smooth_lik else None
             )
+        if prev.predicted:
+            # the predicted anchor may lie off a curved surface: onto the tangent plane there
+            n_obs = surface_normal(normal_points, sel.position, cfg.normal_radius_m)
+            if n_obs is None:
+                return None
+            pos = pos - float(np.dot(pos - sel.position, n_obs)) * n_obs
         n = surface_normal(normal_points, pos, cfg.normal_radius_m)
         if n is None:
             return None
+        if prev.predicted:
+            self.stats.hidden_confirmed += 1
+            return ContactPoint(
+                prev.index, prev.time_s, pos.copy(), n, 0.5 * sel.confidence, decided_at, "hidden"
+            )
         return ContactPoint(prev.index, prev.time_s, pos.copy(), n, sel.confidence, decided_at)
 
     def _travel_direction(self, prev: _FrameState) -> NDArray[np.float64] | None:
@@ -699,6 +918,8 @@ class ContactEstimator:
         less (it rests: no reliable direction).
         """
         cfg = self.config
+        if prev.predicted:
+            return prev.travel
         a = prev.anchor.position
         before = after = None
         for k, _, p in self._track:
