@@ -15,6 +15,8 @@ $(STAMP): pyproject.toml packaging/install-system-deps.sh
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --upgrade pip
 	$(BIN)/python -m pip install -e ".[dev]"
+	# compile the numba kernels once now (about 35 s of CPU), not when a user first waits on them
+	$(BIN)/python -m thermoteach_app.core.warmup
 	touch $(STAMP)
 
 run: setup
