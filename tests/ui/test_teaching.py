@@ -127,11 +127,24 @@ def test_simulated_take_end_to_end_and_open_session(qtbot, make_window, dialogs,
     window.controls.stroke_box.setCurrentIndex(window.controls.stroke_box.findData("line"))
     window.controls.speed_box.setValue(50.0)
     qtbot.waitUntil(lambda: window.session.frames_published >= 1, timeout=30000)
+    live_snapshots = []
+    show_live = window.controls.show_live_points
+    window.controls.show_live_points = lambda snap: (live_snapshots.append(snap), show_live(snap))
     with qtbot.waitSignal(window.take_processed, timeout=240000) as blocker:
         assert window.start_recording()
         # the take stops by itself at the end of the stroke
     result = blocker.args[0]
     assert dialogs == [], dialogs
+    # while recording, the live estimate put contact points on the images as the finger moved
+    counts = [s.count for s in live_snapshots if s is not None]
+    assert counts and max(counts) >= 5 and counts == sorted(counts)
+    assert any(0 < c < max(counts) for c in counts)  # they appeared during the take, not at once
+    assert window.session.live_estimate is None and window._live_worker is None  # stopped with the take
+    marks = window.views.rgb_view.image_view.markers
+    assert marks is not None and len(marks) == max(counts)
+    rgb_h, rgb_w = Recording.open(window.teach_session.recording_dir).frame(0).rgb.shape[:2]
+    assert np.all((marks[:, 0] > 0) & (marks[:, 0] < rgb_w) & (marks[:, 1] > 0) & (marks[:, 1] < rgb_h))
+    assert "contact points" in window.controls.live_label.text()
     assert result is not None and result.robot_path is not None
     session = window.teach_session
     rec = Recording.open(session.recording_dir)

@@ -17,7 +17,7 @@ Events (psygnal)
 ``recording_changed(recording)``
     Recording into a :class:`~thermoteach_app.core.recording.RecordingWriter` started (True) or
     stopped (False). While recording, :meth:`read` writes every frame it reads (on the thread
-    that reads, so a UI writes off its GUI thread).
+    that reads, so a UI writes off its GUI thread) and offers it to ``live_estimate`` if set.
 
 Object temperatures: with :attr:`LiveSession.analyse_object` set, :meth:`read` also fuses and
 segments each frame and attaches the object's temperature range
@@ -157,6 +157,9 @@ class LiveSession:
         self._lock = threading.Lock()
         self._writer: FrameSink | None = None
         self._recording_started: float | None = None
+        #: While recording, every frame written is also offered to this live contact estimate
+        #: (:class:`~thermoteach_app.core.live_estimate.LiveEstimate`; it keeps the newest).
+        self.live_estimate: Any = None
 
     # -- state ---------------------------------------------------------------------------
     @property
@@ -248,6 +251,9 @@ class LiveSession:
         with self._lock:
             if self._writer is not None:
                 recorded = self._write(frame, truth)
+                live = self.live_estimate
+                if live is not None:
+                    live.submit(frame, truth)
         object_range = self._analyse(sensor, frame, truth) if self.analyse_object else None
         return FrameUpdate(frame, truth, object_range, recorded)
 

@@ -10,13 +10,16 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 from PySide6.QtCore import QPointF, QRectF, QSize, Qt, Signal
-from PySide6.QtGui import QColor, QImage, QMouseEvent, QPainter, QPaintEvent
+from PySide6.QtGui import QColor, QImage, QMouseEvent, QPainter, QPaintEvent, QPen
 from PySide6.QtWidgets import QHBoxLayout, QLabel, QSizePolicy, QVBoxLayout, QWidget
 
 from thermoteach_app.ui.colormaps import colorbar_rgb
 
 #: Background behind the image (letterbox), darker than the window so the image edge shows.
 VIEW_BACKGROUND = QColor(18, 18, 20)
+#: Contact points drawn over an image: a bright green that no palette of the panes uses.
+MARKER_FILL = QColor(60, 255, 120)
+MARKER_OUTLINE = QColor(0, 0, 0)
 
 
 def rgb_to_qimage(rgb: NDArray[np.uint8]) -> QImage:
@@ -53,6 +56,7 @@ class ImageView(QWidget):
         super().__init__(parent)
         self._image: QImage | None = None
         self._hover: tuple[int, int] | None = None
+        self._markers: np.ndarray | None = None
         self.setMouseTracking(True)
         self.setMinimumSize(160, 120)
         self.setSizePolicy(QSizePolicy.Policy.Expanding, QSizePolicy.Policy.Expanding)
@@ -64,6 +68,22 @@ class ImageView(QWidget):
     def set_image(self, image: QImage | None) -> None:
         self._image = image
         self.update()
+
+    def set_markers(self, uv: np.ndarray | None) -> None:
+        """Mark points on the image (the live contact points); None clears.
+
+        ``uv``: (N, 2) image coordinates (OpenCV: pixel centres at integers), oldest first (the
+        newest is drawn ringed); NaN rows are skipped.
+        """
+        self._markers = (
+            None if uv is None or len(uv) == 0 else np.asarray(uv, dtype=np.float64).reshape(-1, 2)
+        )
+        self.update()
+
+    @property
+    def markers(self) -> np.ndarray | None:
+        """The marked image coordinates (N, 2), or None."""
+        return self._markers
 
     def sizeHint(self) -> QSize:  # noqa: N802 - Qt override
         return QSize(480, 384)
@@ -104,11 +124,30 @@ class ImageView(QWidget):
         painter = QPainter(self)
         painter.fillRect(self.rect(), VIEW_BACKGROUND)
         if self._image is not None and not self._image.isNull():
-            painter.drawImage(self.image_rect(), self._image)
+            rect = self.image_rect()
+            painter.drawImage(rect, self._image)
+            if self._markers is not None:
+                self._paint_markers(painter, rect)
         else:
             painter.setPen(QColor(130, 130, 135))
             painter.drawText(self.rect(), Qt.AlignmentFlag.AlignCenter, "no image")
         painter.end()
+
+    def _paint_markers(self, painter: QPainter, rect: QRectF) -> None:
+        assert self._image is not None and self._markers is not None
+        sx, sy = rect.width() / self._image.width(), rect.height() / self._image.height()
+        uv = self._markers[np.all(np.isfinite(self._markers), axis=1)]
+        if len(uv) == 0:
+            return
+        pts = [QPointF(rect.x() + (u + 0.5) * sx, rect.y() + (v + 0.5) * sy) for u, v in uv]
+        painter.setRenderHint(QPainter.RenderHint.Antialiasing)
+        painter.setPen(QPen(MARKER_OUTLINE, 1.0))
+        painter.setBrush(MARKER_FILL)
+        for p in pts:
+            painter.drawEllipse(p, 2.5, 2.5)
+        painter.setBrush(Qt.BrushStyle.NoBrush)
+        painter.setPen(QPen(MARKER_FILL, 2.0))
+        painter.drawEllipse(pts[-1], 6.0, 6.0)
 
     def mouseMoveEvent(self, event: QMouseEvent) -> None:  # noqa: N802 - Qt override
         self._set_hover(self.pixel_at(event.position()))

@@ -58,7 +58,7 @@ from thermoteach_app.ui.sources import (
 )
 from thermoteach_app.ui.status_strip import StatusStripWidget
 from thermoteach_app.ui.teach_page import DEFAULT_SPEED_MM_S, TeachPage
-from thermoteach_app.ui.workers import FrameWorker, SourceOpener, TaskWorker
+from thermoteach_app.ui.workers import FrameWorker, LiveEstimateWorker, SourceOpener, TaskWorker
 
 WINDOW_TITLE = "ThermoTeach"
 RECORD_KEY = "F5"
@@ -138,6 +138,8 @@ class MainWindow(QMainWindow):
         self._preview: tuple[Callable[[], SourceSpec], str] | None = None
         self._take_pending = False
         self._task: TaskWorker | None = None
+        self._live_worker: LiveEstimateWorker | None = None
+        self._live_rig = None
         self.processing = processing or ProcessingConfig()
         self.teach_session: TeachSession | None = None
         self.edit_model = EditModel()
@@ -304,6 +306,7 @@ class MainWindow(QMainWindow):
             self.stop_recording()
         elif self._take_pending and not self.is_opening:
             # writing a frame failed (disk full): the recording stopped itself with its complete frames
+            self._stop_live_estimate()
             self._take_pending = False
             self._after_recording()
 
@@ -318,6 +321,8 @@ class MainWindow(QMainWindow):
         self._show_play_state(self.play_action.isChecked())
 
     def _on_recording_changed(self, recording: bool) -> None:
+        if not recording:
+            self._stop_live_estimate()
         self._update_record_action()
 
     def _on_thermal_range_changed(self, setting: ThermalRange) -> None:
@@ -532,8 +537,46 @@ class MainWindow(QMainWindow):
             self._update_record_action()
             return
         self._set_teach_session(session)
+        self._start_live_estimate(spec)
         self.session.start_recording(writer)
         self._take_pending = True  # until the recording is stopped and handed to processing
+
+    # -- the live estimate while recording ------------------------------------------------
+    def _start_live_estimate(self, spec: SourceSpec) -> None:
+        """Estimate contact points on a worker thread while the take records (core ``LiveEstimate``)."""
+        from thermoteach_app.core.estimator.config import EstimatorConfig
+        from thermoteach_app.core.live_estimate import LiveEstimate
+
+        self._stop_live_estimate()
+        rig = getattr(spec.sensor, "rig", None)
+        if rig is None:
+            return
+        # the rule of the processing after Stop: the simulator's labels where it has them
+        segmentation = "classical" if self.processing.segmentation == "classical" else "truth"
+        live = LiveEstimate(rig, EstimatorConfig(method=self.processing.method), segmentation)
+        self._live_rig = rig
+        bind(self, live.points_changed, self._on_live_points)
+        self._live_worker = LiveEstimateWorker(live, self)
+        self._live_worker.failed.connect(
+            lambda message: self.statusBar().showMessage(f"live estimate stopped: {message}", 8000)
+        )
+        self.views.show_contact_points(None, None)
+        self.controls.show_live_points(live.snapshot())
+        self.session.live_estimate = live
+        self._live_worker.start()
+
+    def _stop_live_estimate(self) -> None:
+        """Stop handing frames to the live estimate and stop its thread (its marks stay shown)."""
+        self.session.live_estimate = None
+        worker = self._live_worker
+        if worker is not None:
+            worker.stop()
+            unbind(worker.live.points_changed, self._on_live_points)
+            self._live_worker = None
+
+    def _on_live_points(self, snapshot) -> None:  # noqa: ANN001 - a core LivePoints
+        self.views.show_contact_points(snapshot.positions_sensor_m, self._live_rig)
+        self.controls.show_live_points(snapshot)
 
     def stop_recording(self) -> None:
         """Stop the take's recording and process it (contact path, robot path, checks) in a worker."""
@@ -547,6 +590,7 @@ class MainWindow(QMainWindow):
         if simulated_take:
             self.worker.stop()  # the take's remaining frames are not wanted
         self.session.stop_recording()
+        self._stop_live_estimate()
         self._take_pending = False
         self._after_recording()
 
@@ -743,6 +787,7 @@ class MainWindow(QMainWindow):
         self._cancel_opener()
         self.worker.stop()
         self.session.stop_recording()
+        self._stop_live_estimate()
         task, self._task = self._task, None
         if task is not None:
             task.wait()

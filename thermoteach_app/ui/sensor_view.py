@@ -13,7 +13,8 @@ import numpy as np
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QFrame, QHBoxLayout, QLabel, QSplitter, QVBoxLayout, QWidget
 
-from thermoteach_app.core.frames import Frame, FrameTruth
+from thermoteach_app.core.frames import Frame, FrameTruth, Rig
+from thermoteach_app.core.live_estimate import project_to_camera
 from thermoteach_app.core.session import LiveSession
 from thermoteach_app.core.thermal_display import ThermalDisplay, ThermalRange
 from thermoteach_app.ui.binding import bind, unbind
@@ -215,6 +216,21 @@ class SensorViewsWidget(QWidget):
     @property
     def panes(self) -> tuple[SensorPane, SensorPane, SensorPane]:
         return self.rgb_view, self.depth_view, self.thermal_view
+
+    def show_contact_points(self, points_sensor_m: np.ndarray | None, rig: Rig | None) -> None:
+        """Mark contact points (N, 3; metres, 3D sensor frame) on the RGB and thermal images.
+
+        None (or no rig) clears the marks. The depth pane's image is the 3D sensor's own: the
+        points are marked there too, at their depth pixels.
+        """
+        if points_sensor_m is None or rig is None or len(points_sensor_m) == 0:
+            for pane in self.panes:
+                pane.image_view.set_markers(None)
+            return
+        self.rgb_view.image_view.set_markers(project_to_camera(points_sensor_m, rig, "rgb"))
+        self.thermal_view.image_view.set_markers(project_to_camera(points_sensor_m, rig, "thermal"))
+        uv, _ = rig.depth_camera.project(np.asarray(points_sensor_m, dtype=np.float64))
+        self.depth_view.image_view.set_markers(uv)
 
     def disconnect_session(self) -> None:
         for pane in self.panes:

@@ -29,6 +29,7 @@ from PySide6.QtWidgets import (
 
 from thermoteach_app.core.cell_status import CellStatus
 from thermoteach_app.core.frames import Frame, FrameTruth
+from thermoteach_app.core.live_estimate import LivePoints
 from thermoteach_app.core.session import LiveSession
 from thermoteach_app.core.thermal_display import ThermalDisplay
 from thermoteach_app.ui.binding import bind, unbind
@@ -96,7 +97,12 @@ class TeachControlsWidget(QFrame):
         self.elapsed_label = QLabel()
         self.frames_label = QLabel()
         self.disk_label = QLabel()
-        for label in (self.elapsed_label, self.frames_label, self.disk_label):
+        self.live_label = QLabel("–")
+        self.live_label.setToolTip(
+            "Contact points estimated while recording (green marks on the images), and the frames "
+            "the live estimate skipped to keep up; the final path is computed from every frame after Stop"
+        )
+        for label in (self.elapsed_label, self.frames_label, self.disk_label, self.live_label):
             label.setObjectName("teachFigure")
         figures = QGridLayout()
         figures.addWidget(QLabel("Elapsed"), 0, 0)
@@ -105,6 +111,8 @@ class TeachControlsWidget(QFrame):
         figures.addWidget(self.frames_label, 1, 1)
         figures.addWidget(QLabel("Disk free"), 2, 0)
         figures.addWidget(self.disk_label, 2, 1)
+        figures.addWidget(QLabel("Live estimate"), 3, 0)
+        figures.addWidget(self.live_label, 3, 1)
 
         self.stroke_box = QComboBox()
         for name in STROKE_PRESETS:
@@ -195,6 +203,16 @@ class TeachControlsWidget(QFrame):
             self.progress_bar.setValue(done)
         else:
             self.progress_bar.setRange(0, 0)
+
+    def show_live_points(self, snapshot: LivePoints | None) -> None:
+        """The live estimate's figures: points so far and frames skipped (None: no estimate)."""
+        if snapshot is None:
+            self.live_label.setText("–")
+            return
+        text = f"{snapshot.count} contact points"
+        if snapshot.frames_skipped:
+            text += f", {snapshot.frames_skipped} frames skipped"
+        self.live_label.setText(text)
 
     def hide_progress(self) -> None:
         self.progress_box.setVisible(False)

@@ -397,3 +397,84 @@ class TaskWorker(QObject):
         thread.wait()
         if thread is self._thread:
             self.failed.emit(exc)
+
+
+class _LiveEstimateThread(QThread):
+    """Runs :meth:`LiveEstimate.process_pending` whenever a frame waits; reports each snapshot."""
+
+    estimated = Signal(object, object)
+    raised = Signal(object, object)
+
+    def __init__(self, live: Any, parent: QObject | None = None) -> None:
+        super().__init__(parent)
+        self._live = live
+        self.cancel = threading.Event()
+
+    def run(self) -> None:  # runs in the worker thread
+        while not self.cancel.is_set():
+            if not self._live.wakeup.wait(POLL_S):
+                continue
+            try:
+                snapshot = self._live.process_pending()
+            except Exception as exc:  # the live view is advisory: report and stop, the take goes on
+                traceback.print_exc()
+                self.raised.emit(self, exc)
+                return
+            if snapshot is not None and not self.cancel.is_set():
+                self.estimated.emit(self, snapshot)
+
+
+class LiveEstimateWorker(QObject):
+    """The live contact estimate of a take on its own thread (:class:`~thermoteach_app.core.live_estimate.LiveEstimate`).
+
+    The frame reader only hands frames over (:meth:`LiveEstimate.submit`); this thread
+    estimates the newest one whenever it is free, so a slow estimate skips frames instead of
+    slowing the recording. Each snapshot is published on the ``LiveEstimate`` in the GUI
+    thread (its ``points_changed`` event).
+
+    Signals
+    -------
+    failed(str)
+        The live estimate raised (one line); it stops, the recording goes on.
+    """
+
+    failed = Signal(str)
+
+    def __init__(self, live: Any, parent: QObject | None = None) -> None:
+        super().__init__(parent)
+        self.live = live
+        self._thread: _LiveEstimateThread | None = None
+
+    @property
+    def is_running(self) -> bool:
+        return self._thread is not None and self._thread.isRunning()
+
+    def start(self) -> None:
+        if self.is_running:
+            return
+        thread = _LiveEstimateThread(self.live)
+        thread.estimated.connect(self._on_estimated)
+        thread.raised.connect(self._on_raised)
+        self._thread = thread
+        thread.start()
+
+    def stop(self, timeout_s: float = STOP_TIMEOUT_S) -> bool:
+        """Stop the thread (a frame being estimated is finished first); True if none is left running."""
+        thread = self._thread
+        if thread is None:
+            return True
+        thread.cancel.set()
+        stopped = thread.wait(int(timeout_s * 1000))
+        if stopped:
+            self._thread = None
+        return stopped
+
+    @Slot(object, object)
+    def _on_estimated(self, thread: _LiveEstimateThread, snapshot: Any) -> None:
+        if thread is self._thread and not thread.cancel.is_set():
+            self.live.publish(snapshot)
+
+    @Slot(object, object)
+    def _on_raised(self, thread: _LiveEstimateThread, exc: BaseException) -> None:
+        if thread is self._thread:
+            self.failed.emit(error_message(exc))

@@ -1,0 +1,183 @@
+"""The contact estimate while a take is recorded: frame by frame, keeping up by skipping.
+
+:class:`LiveEstimate` is Qt-free. The thread that reads the sensor hands it every frame with
+:meth:`LiveEstimate.submit` (it only keeps the newest one: submitting costs nothing and never
+delays the recording); a worker calls :meth:`LiveEstimate.process_pending`, which fuses,
+segments and steps the :class:`~thermoteach_app.core.estimator.pipeline.ContactEstimator` on
+the newest frame and counts the frames it had to skip. The estimator pairs frames by time, so
+it works on every n-th frame too; the final contact path is still computed from every frame
+after Stop (:mod:`thermoteach_app.core.teach_processing`).
+
+Events (psygnal)
+----------------
+``points_changed(snapshot)``
+    Emitted by :meth:`publish` (in the thread that owns the views) with a :class:`LivePoints`.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from psygnal import Signal
+
+from thermoteach_app.core.estimator.config import EstimatorConfig
+from thermoteach_app.core.estimator.pipeline import ContactEstimator, ContactPoint
+from thermoteach_app.core.frames import Frame, FrameTruth, Label, Rig
+
+
+@dataclass(frozen=True)
+class LivePoints:
+    """The contact points estimated so far in a take, and what the estimate cost.
+
+    Attributes
+    ----------
+    positions_sensor_m:
+        (N, 3) contact points, metres, 3D sensor frame, in frame order.
+    confidences:
+        (N,) in [0, 1].
+    frame_indices:
+        (N,) the frame of each point.
+    frames_done, frames_skipped:
+        Frames estimated, and frames that arrived while one was being estimated and were
+        replaced by a newer one before their turn.
+    stage_s:
+        Seconds the last frame took per stage: ``fusion``, ``segmentation``, ``estimator``.
+    """
+
+    positions_sensor_m: NDArray[np.float64]
+    confidences: NDArray[np.float64]
+    frame_indices: NDArray[np.int64]
+    frames_done: int
+    frames_skipped: int
+    stage_s: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def count(self) -> int:
+        return int(len(self.positions_sensor_m))
+
+
+def project_to_camera(points_sensor_m: NDArray[np.floating], rig: Rig, camera: str) -> NDArray[np.float64]:
+    """Pixel coordinates (N, 2) of 3D-sensor-frame points in the ``"rgb"`` or ``"thermal"`` image.
+
+    NaN for points behind the camera. Uses the rig's intrinsics, distortion and extrinsics.
+    """
+    pts = np.asarray(points_sensor_m, dtype=np.float64).reshape(-1, 3)
+    if camera == "rgb":
+        model, T_cam_sensor = rig.rgb_camera, rig.T_rgb_sensor
+    elif camera == "thermal":
+        model, T_cam_sensor = rig.thermal_camera, rig.T_thermal_sensor
+    else:
+        raise ValueError(f"camera must be 'rgb' or 'thermal', got {camera!r}")
+    if len(pts) == 0:
+        return np.empty((0, 2))
+    uv, _ = model.project(T_cam_sensor.apply(pts))
+    return uv
+
+
+class LiveEstimate:
+    """Frame-by-frame contact estimation of one take (see the module docstring).
+
+    Parameters
+    ----------
+    rig:
+        The rig of the frames (fusion).
+    config:
+        The estimator's parameters (default: the product's).
+    segmentation:
+        ``"classical"``, or ``"truth"`` to use the simulator's labels when a frame has them
+        (the same rule as the processing after Stop; the classical one for frames without).
+    """
+
+    points_changed = Signal(object)
+
+    def __init__(
+        self, rig: Rig, config: EstimatorConfig | None = None, segmentation: str = "classical"
+    ) -> None:
+        if segmentation not in ("classical", "truth"):
+            raise ValueError(f"segmentation must be 'classical' or 'truth', got {segmentation!r}")
+        from thermoteach_app.core.segmentation import ClassicalSegmenter
+
+        self.rig = rig
+        self.config = config or EstimatorConfig()
+        self.segmentation = segmentation
+        self._estimator = ContactEstimator(self.config)
+        self._segmenter = ClassicalSegmenter()
+        self._lock = threading.Lock()
+        self._pending: tuple[Frame, FrameTruth | None] | None = None
+        self._points: list[ContactPoint] = []
+        self._done = 0
+        self._skipped = 0
+        self._stage: dict[str, float] = {}
+        self.wakeup = threading.Event()
+
+    def submit(self, frame: Frame, truth: FrameTruth | None = None) -> None:
+        """Offer a frame (any thread): it replaces a frame still waiting, which counts as skipped."""
+        with self._lock:
+            if self._pending is not None:
+                self._skipped += 1
+            self._pending = (frame, truth)
+        self.wakeup.set()
+
+    def process_pending(self) -> LivePoints | None:
+        """Estimate the newest submitted frame (the worker's thread); None when none waits."""
+        with self._lock:
+            item, self._pending = self._pending, None
+            self.wakeup.clear()
+        if item is None:
+            return None
+        from thermoteach_app.core.estimator.source import split_cloud
+        from thermoteach_app.core.fusion import fuse_frame
+        from thermoteach_app.core.segmentation import segment
+
+        frame, truth = item
+        t0 = time.perf_counter()
+        cloud = fuse_frame(frame, self.rig)
+        t1 = time.perf_counter()
+        labels_px = None if truth is None else truth.labels
+        method = "truth" if self.segmentation == "truth" and labels_px is not None else "classical"
+        labels = segment(cloud, method, truth_pixel_labels=labels_px, segmenter=self._segmenter)
+        t2 = time.perf_counter()
+        obj, temp, hand, pix = split_cloud(cloud, labels)
+        surface = cloud.xyz[labels == int(Label.OBJECT)]
+        new = self._estimator.step(frame.index, frame.time_s, obj, temp, hand, pix, surface_points=surface)
+        t3 = time.perf_counter()
+        with self._lock:
+            self._points += new
+            self._done += 1
+            self._stage = {"fusion": t1 - t0, "segmentation": t2 - t1, "estimator": t3 - t2}
+        return self.snapshot()
+
+    def finish(self) -> LivePoints:
+        """Estimate the frame still waiting, decide what is pending (end of the take); the snapshot."""
+        self.process_pending()
+        new = self._estimator.finish()
+        with self._lock:
+            self._points += new
+        return self.snapshot()
+
+    def snapshot(self) -> LivePoints:
+        """The points so far (a copy)."""
+        with self._lock:
+            pts = sorted(self._points, key=lambda p: p.frame_index)
+            done, skipped, stage = self._done, self._skipped, dict(self._stage)
+        return LivePoints(
+            np.array([p.position for p in pts], dtype=np.float64).reshape(-1, 3),
+            np.array([p.confidence for p in pts], dtype=np.float64),
+            np.array([p.frame_index for p in pts], dtype=np.int64),
+            done,
+            skipped,
+            stage,
+        )
+
+    @property
+    def stats(self) -> dict[str, int]:
+        """The estimator's counters (:class:`~thermoteach_app.core.estimator.pipeline.EstimatorStats`)."""
+        return self._estimator.stats.to_dict()
+
+    def publish(self, snapshot: LivePoints) -> None:
+        """Emit ``points_changed`` (call it in the thread that owns the views)."""
+        self.points_changed.emit(snapshot)
