@@ -11,7 +11,7 @@ step-length std over 15 points (paper Eq. 13, mm), mean lag along the track (mm;
 behind the finger), and the points against the frames in contact. Usage::
 
     .venv/bin/python bench/bench_viewpoints.py --json docs/viewpoints.json --plot docs/img/viewpoints.png
-    .venv/bin/python bench/bench_viewpoints.py --quick            # 8 configurations
+    .venv/bin/python bench/bench_viewpoints.py --quick            # 12 configurations
 
 Results: ``docs/results.md``, section "Viewpoint sweep".
 """
@@ -53,7 +53,7 @@ def configurations(quick: bool) -> list[dict]:
     rates = (30.0,) if quick else (30.0, 60.0)
     for v, rate in itertools.product((0.0, 45.0), rates):
         out.append({"sensor_view_angle_deg": v, "hand_lean": "against", "frame_rate_hz": rate})
-    shapes = [("arc", "plate"), ("line", "cylinder")] if not quick else [("arc", "plate")]
+    shapes = [("arc", "plate"), ("line", "cylinder")]
     for (stroke, obj), v in itertools.product(shapes, (0.0, 45.0)):
         out.append({"sensor_view_angle_deg": v, "hand_lean": "against", "stroke": stroke, "object": obj})
     return out
@@ -118,7 +118,7 @@ def figures(data: dict, method: str) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--quick", action="store_true", help="8 configurations, one seed")
+    ap.add_argument("--quick", action="store_true", help="12 configurations, one seed")
     ap.add_argument("--seeds", type=int, nargs="*", default=None, help=f"seeds (default {SEEDS})")
     ap.add_argument(
         "--depth-scale", type=float, default=0.5, help="3D sensor resolution (default 0.5: the app's)"
