@@ -67,3 +67,57 @@ class QtLeakGuard:
             except RuntimeError:
                 continue
         return found
+
+
+class EventLoopProbe:
+    """Measures how long the GUI thread goes without returning to its event loop.
+
+    A 10 ms timer ticks in the GUI thread; between two ticks the probe records the wall-clock
+    gap and the GUI thread's own CPU time (``time.thread_time``). Work done on the GUI thread
+    shows in both; a loaded machine's scheduler, or worker threads holding the GIL, stretch the
+    wall gap but not the GUI thread's CPU time. So :attr:`worst_cpu` is the behaviour to
+    assert (the work must be off the GUI thread), :attr:`worst` the figure to report.
+    ``mark(name)`` labels the phase that follows.
+    """
+
+    def __init__(self, interval_ms: int = 10) -> None:
+        import time
+
+        self._clock = time.monotonic
+        self._cpu = time.thread_time
+        self._timer = QTimer()
+        self._timer.setInterval(interval_ms)
+        self._timer.timeout.connect(self._tick)
+        self._last: tuple[float, float] | None = None
+        self._phase = "start"
+        #: (wall gap s, GUI-thread CPU s, phase) between consecutive ticks
+        self.gaps: list[tuple[float, float, str]] = []
+
+    def _tick(self) -> None:
+        now = (self._clock(), self._cpu())
+        if self._last is not None:
+            self.gaps.append((now[0] - self._last[0], now[1] - self._last[1], self._phase))
+        self._last = now
+
+    def mark(self, phase: str) -> None:
+        self._phase = phase
+
+    def start(self) -> EventLoopProbe:
+        self._last = None
+        self._timer.start()
+        return self
+
+    def stop(self) -> None:
+        self._timer.stop()
+
+    @property
+    def worst(self) -> tuple[float, str]:
+        """The longest wall-clock gap (s) and its phase."""
+        g = max(self.gaps, default=(0.0, 0.0, self._phase))
+        return g[0], g[2]
+
+    @property
+    def worst_cpu(self) -> tuple[float, str]:
+        """The most GUI-thread CPU time (s) spent between two ticks, and its phase."""
+        g = max(self.gaps, key=lambda x: x[1], default=(0.0, 0.0, self._phase))
+        return g[1], g[2]

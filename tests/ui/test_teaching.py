@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from tests.support.fakes import FakeSensor
+from tests.support.qt import EventLoopProbe
 from tests.support.sim import fake_recording_spec, small_cell_spec
 from thermoteach_app.core.contact_path import load_contact_path
 from thermoteach_app.core.recording import Recording
@@ -15,9 +16,12 @@ from thermoteach_app.core.teach_processing import ProcessingCancelled
 from thermoteach_app.ui.workers import TaskWorker
 
 
-def open_spec(qtbot, window, spec, timeout=30000):
+def open_spec(qtbot, window, spec, timeout=30000, factory=None):
+    """Open ``spec`` as the window's source; ``factory`` (default: ``spec`` again) is what the
+    window calls to reopen the preview after a take: a real one makes a fresh sensor, since the
+    window closes the preview's sensor when the take replaces it."""
     with qtbot.waitSignal(window.source_opened, timeout=timeout) as blocker:
-        window.open_source(lambda: spec, spec.description)
+        window.open_source(factory or (lambda: spec), spec.description)
     assert blocker.args == [True]
 
 
@@ -122,7 +126,7 @@ def test_bad_session_folder_is_a_dialog(make_window, dialogs, tmp_path):
 def test_simulated_take_end_to_end_and_open_session(qtbot, make_window, dialogs, tmp_path):
     """Record a preset on the simulated cell, let it stop at the stroke's end, process, reopen the session."""
     window = make_window(LiveSession(None), sessions_root=tmp_path)
-    open_spec(qtbot, window, small_cell_spec(), timeout=60000)
+    open_spec(qtbot, window, small_cell_spec(), timeout=60000, factory=small_cell_spec)
     assert window.controls.sim_box.isVisibleTo(window)
     window.controls.stroke_box.setCurrentIndex(window.controls.stroke_box.findData("line"))
     window.controls.speed_box.setValue(50.0)
@@ -130,10 +134,19 @@ def test_simulated_take_end_to_end_and_open_session(qtbot, make_window, dialogs,
     live_snapshots = []
     show_live = window.controls.show_live_points
     window.controls.show_live_points = lambda snap: (live_snapshots.append(snap), show_live(snap))
+    probe = EventLoopProbe().start()
+    window.session.recording_changed.connect(lambda on: probe.mark("recording" if on else "processing"))
+    window.take_processed.connect(lambda _r: probe.mark("edit step"))
     with qtbot.waitSignal(window.take_processed, timeout=240000) as blocker:
         assert window.start_recording()
         # the take stops by itself at the end of the stroke
     result = blocker.args[0]
+    qtbot.wait(500)
+    probe.stop()
+    print("event loop: worst wall gap", probe.worst, "worst GUI-thread CPU between ticks", probe.worst_cpu)
+    print("  GUI CPU > 30 ms:", [g for g in probe.gaps if g[1] > 0.03])
+    # record, live estimate and processing run off the GUI thread: it never works 100 ms on end
+    assert probe.worst_cpu[0] < 0.1, probe.worst_cpu
     assert dialogs == [], dialogs
     # while recording, the live estimate put contact points on the images as the finger moved
     counts = [s.count for s in live_snapshots if s is not None]
