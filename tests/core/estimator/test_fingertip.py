@@ -142,3 +142,28 @@ def test_no_hand_or_far_hand_gives_no_fingertip():
     obj, hand, _, _ = seen_from(0.0, gap_m=0.05)
     assert find_fingertip(obj, np.empty((0, 3))) is None
     assert find_fingertip(obj, hand) is None  # 5 cm above: out of reach
+
+
+def test_a_forearm_resting_on_points_labelled_object_does_not_hide_the_fingertip():
+    # seen from above, the touching fingertip's visible points lie about a finger radius from
+    # the nearest visible object point; a segmentation that calls the table object puts object
+    # points right under the forearm, 60-140 mm away (the classical one on held-out recordings)
+    obj, hand, contact, _ = seen_from(0.0)
+    # holes in the depth at the finger's silhouette (the 3D sensor's edge artefacts and its
+    # shadow) widen that gap to 11-13 mm
+    obj = obj[np.hypot(obj[:, 0] - contact[0], obj[:, 1] - contact[1]) > 0.016]
+    rng = np.random.default_rng(9)
+    table, forearm = [], []
+    for x in (-0.14, -0.10, -0.06):
+        # a patch of "object" points (the table) with a few hand points resting on it
+        t = np.column_stack([rng.uniform(-0.004, 0.004, (40, 2)) + [x, 0.0], np.full(40, Z0 + 0.01)])
+        table.append(t)
+        forearm.append(t[:12] - [0.0, 0.0, 0.0005])
+    obj2 = np.vstack([obj, *table])
+    hand2 = np.vstack([hand, *forearm])
+    # the places of the hand nearest the object are the forearm's: each is tried and fails
+    tip = find_fingertip(obj2, hand2)
+    assert tip is not None
+    assert np.linalg.norm(tip.anchor - contact) < 0.0008
+    # with the seeds limited to the nearest 10 mm band (the old rule) the fingertip is not found
+    assert find_fingertip(obj2, hand2, seed_reach_m=0.0) is None

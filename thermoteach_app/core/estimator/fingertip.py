@@ -499,6 +499,8 @@ def find_fingertip(
     coarse_spacing_m: float = 0.002,
     near: NDArray[np.floating] | None = None,
     near_radius_m: float = 0.06,
+    seed_reach_m: float = 0.02,
+    max_seeds: int = 10,
 ) -> Fingertip | None:
     """Fit the surface around the hand and the fingertip's capsule over it (see the module docstring).
 
@@ -550,6 +552,11 @@ def find_fingertip(
         ``near_radius_m`` around it are looked at (the caller retries without it when nothing
         is found). Default 60 mm: the fingertip and the surface around it, however the hand
         moved in a frame.
+    seed_reach_m, max_seeds:
+        The places of the hand tried as the fingertip: linked groups of hand points within
+        this distance of an object point (default 20 mm: a touching fingertip's visible points
+        lie up to 1.6 finger radii from the nearest visible object point when the 3D sensor
+        looks along the normal), nearest first, at most ``max_seeds`` of them (default 10).
 
     Returns
     -------
@@ -674,19 +681,23 @@ def find_fingertip(
         )
 
     # Several places of the hand may lie near points labelled object (a segmentation that calls
-    # the forearm's edge object): the hand points within 10 mm of the nearest distance are split
-    # into linked groups (steps of 3 cube edges), and each group's nearest point is tried as the
-    # seed in order of distance; the first that fits a fingertip wins.
+    # the forearm's edge, or the table under it, object): the hand points within
+    # ``seed_reach_m`` of an object point are split into linked groups (steps of 3 cube edges),
+    # and each group's nearest point is tried as the seed in order of distance; the first that
+    # fits a fingertip wins. The reach is absolute, not relative to the nearest group: seen
+    # from above, a touching fingertip's visible points lie 10-13 mm from the nearest visible
+    # object point (it hides the contact itself), and a forearm resting near mislabelled table
+    # points (0 mm) must not push the finger out of the seeds.
     from thermoteach_app.core.estimator._select import linked_roots
 
-    close = np.flatnonzero(dh <= dh.min() + 0.01)
+    close = np.flatnonzero(dh <= max(dh.min() + 0.01, seed_reach_m))
     roots = linked_roots(np.ascontiguousarray(h_near[close]), 3.0 * coarse_spacing_m)
     nearest = []  # (distance to the object, index of the group's nearest hand point)
     for r in np.unique(roots):
         members = close[roots == r]
         k = int(members[int(np.argmin(dh[members]))])
         nearest.append((float(dh[k]), k))
-    for _, k in sorted(nearest)[:6]:
+    for _, k in sorted(nearest)[:max_seeds]:
         seed = h_near[k]
         tip = _tip_at(seed)
         if tip is not None:
