@@ -361,7 +361,7 @@ def plan_setup(speed_m_s: float) -> tuple[Any, Any]:
     from thermoteach_app.core.robot.timing import RobotLimits
 
     limits = RobotLimits(tcp_speed_m_s=speed_m_s, contact_speed_m_s=speed_m_s)
-    rate = min(0.8 * limits.joint_speed_rad_s / limits.contact_speed_m_s, math.radians(5.0) / 1e-3)
+    rate = min(0.7 * limits.joint_speed_rad_s / limits.contact_speed_m_s, math.radians(5.0) / 1e-3)
     plan = replace(DEFAULT_PLAN, tcp=TCP, max_roll_rate_rad_m=min(rate, DEFAULT_PLAN.max_roll_rate_rad_m * 5))
     return limits, plan
 

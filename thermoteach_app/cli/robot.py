@@ -120,12 +120,14 @@ def _tcp_setting(args: argparse.Namespace) -> tuple[tuple[float, ...] | None, st
 def plan_config(args: argparse.Namespace, limits: RobotLimits) -> PlanConfig:
     """Planning parameters of the command line: TCP, roll, dwell; the roll rate from the limits.
 
-    The roll rate is bounded so that wrist 3 (the roll) stays within 80 % of the joint speed
-    at the contact speed, and at most 5 degrees per millimetre.
+    The roll rate is bounded so that wrist 3 (the roll) stays within 70 % of the joint speed
+    at the contact speed, and at most 5 degrees per millimetre: the rest is left to wrist 3's
+    share of the translation and of the tilt (at 80 % a UR10e slowed to 86 % of ``--speed``
+    round the stroke corpus's 150 degree "V").
     """
     tcp, _ = _tcp_setting(args)
     mode, offset = getattr(args, "roll", None) or ("travel", 0.0)
-    rate = min(0.8 * limits.joint_speed_rad_s / limits.contact_speed_m_s, math.radians(5.0) / 1e-3)
+    rate = min(0.7 * limits.joint_speed_rad_s / limits.contact_speed_m_s, math.radians(5.0) / 1e-3)
     return replace(
         DEFAULT_PLAN,
         tcp=tuple(tcp) if tcp is not None else DEFAULT_PLAN.tcp,

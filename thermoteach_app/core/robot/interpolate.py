@@ -88,6 +88,39 @@ def smooth_series(values: ArrayLike, window: int, ends: str = "kept") -> F64:
     return out
 
 
+def smooth_curve(positions: ArrayLike, window: int) -> F64:
+    """Local quadratic regression of (N, k) points over ``window`` points, in arc length; ends kept.
+
+    Each point becomes the value at its own arc length of the least-squares quadratic (in the
+    chord-length parameter) through the ``window`` points centred on it (Savitzky-Golay on
+    non-uniform samples); the window shrinks symmetrically toward the ends (3 points: a line,
+    1 point at the ends: kept). A moving average pulls a curve inward by about its curvature
+    times the window's variance: 0.75 mm on a 8 mm radius with 5 points 3 mm apart (the inner
+    turns of the stroke corpus's spirals); a local quadratic follows a circle to third order
+    and keeps a straight line exactly, still averaging the estimator's jitter (by
+    ``sqrt(17/35)`` at 5 points, against ``sqrt(1/5)`` for the mean).
+    """
+    v = np.asarray(positions, dtype=np.float64)
+    if v.ndim != 2:
+        raise ValueError(f"positions must have shape (N, k), got {v.shape}")
+    n = v.shape[0]
+    half = int(window) // 2
+    out = v.copy()
+    if half < 1 or n < 3:
+        return out
+    s = arc_length(v)
+    for i in range(1, n - 1):
+        h = min(i, n - 1 - i, half)
+        x = s[i - h : i + h + 1] - s[i]
+        scale = max(float(np.abs(x).max()), 1e-12)
+        x = x / scale
+        order = 2 if h >= 2 else 1
+        a = np.vander(x, order + 1, increasing=True)
+        coef, *_ = np.linalg.lstsq(a, v[i - h : i + h + 1], rcond=None)
+        out[i] = coef[0]  # the fit at x = 0
+    return out
+
+
 def arc_length(positions: ArrayLike) -> F64:
     """(N,) cumulative chord length along (N, 3) positions, metres."""
     p = np.asarray(positions, dtype=np.float64)
@@ -98,13 +131,33 @@ def _rotation_angle(ra: F64, rb: F64) -> float:
     return float(np.arccos(np.clip((np.trace(ra.T @ rb) - 1.0) / 2.0, -1.0, 1.0)))
 
 
+def _slerp_deviation(rot: F64, s: F64 | None) -> F64:
+    """(K-2,) angle (rad) of the inner rows of ``rot`` (K, 3, 3) from the slerp of its ends.
+
+    The fraction of each inner row is its share of ``s`` (K,) (of the index where None).
+    """
+    k = rot.shape[0]
+    if k < 3:
+        return np.zeros(0)
+    x = np.arange(k, dtype=np.float64) if s is None else np.asarray(s, dtype=np.float64)
+    span = x[-1] - x[0]
+    u = (x[1:-1] - x[0]) / span if span > 0 else np.linspace(0.0, 1.0, k)[1:-1]
+    ends = Rotation.from_matrix(np.stack([rot[0], rot[-1]]))
+    ref = Slerp([0.0, 1.0], ends)(np.clip(u, 0.0, 1.0))
+    return (ref.inv() * Rotation.from_matrix(rot[1:-1])).magnitude()
+
+
 def _douglas_peucker(
-    p: F64, tol: float, rot: F64 | None = None, angle_tol: float = np.inf
+    p: F64, tol: float, rot: F64 | None = None, angle_tol: float = np.inf, s: F64 | None = None
 ) -> NDArray[np.int64]:
     """Indices of (N, 3) points kept so the polyline deviates at most ``tol`` from all points.
 
-    With ``rot`` (N, 3, 3), an interval whose end orientations differ by more than
-    ``angle_tol`` rad is split too (at its middle sample).
+    With ``rot`` (N, 3, 3), an interval is split too where its end orientations differ by
+    more than ``angle_tol`` rad (at its middle sample), or where an inner sample's orientation
+    is more than ``angle_tol`` from the slerp of the end orientations at its share of the
+    arc-length parameter ``s`` (N,) (of the index where None): the orientation between kept
+    waypoints, slerped as the controller does, then stays within ``angle_tol`` of the planned
+    one, and consecutive kept waypoints differ by at most ``angle_tol``.
     """
     n = p.shape[0]
     keep = np.zeros(n, dtype=bool)
@@ -129,6 +182,14 @@ def _douglas_peucker(
             m = i + 1 + k
         elif rot is not None and _rotation_angle(rot[i], rot[j]) > angle_tol:
             m = (i + j) // 2
+        elif rot is not None:
+            # every inner sample's orientation against the slerp of the interval's ends at
+            # its share of the way: an orientation that swings out and back between ends that
+            # agree is split too, as a position off the chord is
+            dev = _slerp_deviation(rot[i : j + 1], s[i : j + 1] if s is not None else None)
+            kk = int(np.argmax(dev))
+            if dev[kk] > angle_tol:
+                m = i + 1 + kk
         if m > 0:
             keep[m] = True
             stack.append((i, m))
@@ -145,6 +206,7 @@ def resample(
     angle_tolerance_rad: float = 0.05,
     max_spacing_m: float | None = None,
     keep: ArrayLike | None = None,
+    breaks: ArrayLike | None = None,
 ) -> tuple[F64, F64]:
     """Resample a path by a chord tolerance or a fixed spacing; end points are kept.
 
@@ -174,13 +236,20 @@ def resample(
     keep:
         Indices of input points that must be output waypoints (a stall where the tool dwells);
         with the chord tolerance only.
+    breaks:
+        Indices of input points where the curve has a corner (a vertex of
+        :func:`~thermoteach_app.core.robot.corners.find_corners`): the spline is broken
+        there (one spline per piece, meeting at the point), and the point is an output
+        waypoint, with the chord tolerance and with a fixed spacing.
+
+    With the chord tolerance and ``max_spacing_m``, the waypoints added to split a long
+    interval take the slerp of its ends' orientations (as the controller moves between them),
+    so they never turn more than the interval's ends do.
 
     Returns
     -------
     (M, 3) positions and (M, 3, 3) rotations.
     """
-    from scipy.interpolate import CubicSpline
-
     p = np.array(positions, dtype=np.float64)
     r = np.array(rotations, dtype=np.float64)
     s = arc_length(p)
@@ -193,36 +262,66 @@ def resample(
         raise ValueError("resample needs a positive chord_tolerance_m or spacing_m")
     if spacing_m is not None and spacing_m <= 0:
         raise ValueError(f"spacing_m must be positive, got {spacing_m}")
-    if curve == "spline" and p.shape[0] >= 3:
-        spline = CubicSpline(s, p, bc_type="natural")
-
-        def at(t: F64) -> F64:
-            return spline(t)
-    elif curve in ("spline", "linear"):
-
-        def at(t: F64) -> F64:
-            return np.stack([np.interp(t, s, p[:, k]) for k in range(3)], axis=1)
-    else:
+    orig = np.cumsum(keep_mask) - 1  # input index -> index after dropping duplicates
+    cut = np.zeros(0, dtype=np.int64)
+    if breaks is not None:
+        cut = np.unique(orig[np.asarray(breaks, dtype=np.int64).reshape(-1)])
+        cut = cut[(cut > 0) & (cut < p.shape[0] - 1)]
+    if curve not in ("spline", "linear"):
         raise ValueError(f"unknown curve {curve!r}; use 'spline' or 'linear'")
+    bounds = np.concatenate([[0], cut, [p.shape[0] - 1]])
+    pieces = []
+    for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+        if curve == "spline" and b - a >= 2:
+            pieces.append(_curve_through(s[a : b + 1], p[a : b + 1]))
+        else:
+            pieces.append(None)
+
+    def at(t: F64) -> F64:
+        t = np.asarray(t, dtype=np.float64)
+        k = np.clip(np.searchsorted(s[bounds], t, side="right") - 1, 0, len(pieces) - 1)
+        out = np.stack([np.interp(t, s, p[:, j]) for j in range(3)], axis=1)
+        for i, spline in enumerate(pieces):
+            if spline is not None and np.any(k == i):
+                out[k == i] = spline(t[k == i])
+        return out
+
     slerp = Slerp(s, Rotation.from_matrix(r))
     if spacing_m is not None:
         count = max(int(np.ceil(total / spacing_m)), 1)
-        t = np.linspace(0.0, total, count + 1)
-    else:
-        # Dense samples (a fifth of the tolerance apart, at least the input points), then the
-        # fewest of them whose polyline stays within the tolerance.
-        step = max(chord_tolerance_m / 5.0, total / 200_000)
-        t = np.union1d(np.linspace(0.0, total, int(np.ceil(total / step)) + 1), s)
-        t = t[_douglas_peucker(at(t), chord_tolerance_m, slerp(t).as_matrix(), angle_tolerance_rad)]
-        if keep is not None:
-            kept = np.asarray(keep, dtype=np.int64).reshape(-1)
-            orig = np.cumsum(keep_mask) - 1  # input index -> index after dropping duplicates
-            t = np.union1d(t, s[orig[kept]])
-        if max_spacing_m is not None:
-            if not max_spacing_m > 0:
-                raise ValueError(f"max_spacing_m must be positive, got {max_spacing_m}")
-            t = _subdivide(t, max_spacing_m)
-    return at(t), slerp(t).as_matrix()
+        t = np.union1d(np.linspace(0.0, total, count + 1), s[cut])
+        return at(t), slerp(t).as_matrix()
+    # Dense samples (a fifth of the tolerance apart, at least the input points), then the
+    # fewest of them whose polyline stays within the tolerance.
+    step = max(chord_tolerance_m / 5.0, total / 200_000)
+    t = np.union1d(np.linspace(0.0, total, int(np.ceil(total / step)) + 1), s)
+    t = t[_douglas_peucker(at(t), chord_tolerance_m, slerp(t).as_matrix(), angle_tolerance_rad, t)]
+    if keep is not None:
+        kept = np.asarray(keep, dtype=np.int64).reshape(-1)
+        t = np.union1d(t, s[orig[kept]])
+    t = np.union1d(t, s[cut])
+    rot = slerp(t)
+    if max_spacing_m is not None:
+        if not max_spacing_m > 0:
+            raise ValueError(f"max_spacing_m must be positive, got {max_spacing_m}")
+        t_sub = _subdivide(t, max_spacing_m)
+        rot = Slerp(t, rot)(t_sub)
+        t = t_sub
+    return at(t), rot.as_matrix()
+
+
+def _curve_through(s: F64, p: F64):  # noqa: ANN202 - a scipy interpolator
+    """A C1 curve through (K, 3) points at parameters ``s``: modified Akima (``makima``).
+
+    Unlike a natural cubic spline it does not overshoot where the points turn sharply (a
+    spline through a zigzag's sparse samples at 80 mm/s swung 3 mm outside them, off the
+    recorded stroke); 3 points get a natural cubic.
+    """
+    from scipy.interpolate import Akima1DInterpolator, CubicSpline
+
+    if s.size < 4:
+        return CubicSpline(s, p, bc_type="natural")
+    return Akima1DInterpolator(s, p, axis=0, method="makima")
 
 
 def _subdivide(t: F64, max_step: float) -> F64:

@@ -201,6 +201,41 @@ def _smooth_in_s(values: F64, s: F64, sigma: float) -> F64:
     return out
 
 
+def smooth_over_length(directions: ArrayLike, positions: ArrayLike, sigma_m: float) -> F64:
+    """Unit directions (N, 3) smoothed over the arc length of ``positions`` by a Gaussian of ``sigma_m``.
+
+    Locally weighted linear regression (each row is the value at its own arc length of the
+    line fitted to its neighbours with Gaussian weights), so that a direction turning at a
+    steady rate (a cylinder crossed at constant speed) is kept, also at the ends, where a
+    plain average would lag by about the window's one-sided mean (2 degrees at 6 mm on a
+    100 mm radius).
+    """
+    d = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
+    p = as_points3(positions, "positions", finite=True)
+    n = d.shape[0]
+    sigma = float(sigma_m)
+    if n < 3 or not sigma > 0:
+        return d.copy()
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    lo = np.searchsorted(s, s - 3 * sigma, side="left")
+    hi = np.searchsorted(s, s + 3 * sigma, side="right")
+    out = d.copy()
+    for i in range(n):
+        x = s[lo[i] : hi[i]] - s[i]
+        if x.size < 3:
+            continue
+        w = np.exp(-0.5 * (x / sigma) ** 2)
+        sw, swx, swxx = w.sum(), (w * x).sum(), (w * x * x).sum()
+        den = sw * swxx - swx * swx
+        y = d[lo[i] : hi[i]]
+        if den <= 1e-12 * sw * sw * sigma * sigma:
+            out[i] = (w[:, None] * y).sum(axis=0) / sw
+            continue
+        # intercept of the weighted least-squares line y = a + b x
+        out[i] = (swxx * (w[:, None] * y).sum(axis=0) - swx * (w[:, None] * x[:, None] * y).sum(axis=0)) / den
+    return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+
 def travel_roll(
     positions: ArrayLike,
     tool_z: ArrayLike,
@@ -311,4 +346,90 @@ def tool_rotations(
         roll = np.full(n, float(roll_offset_rad))
     else:
         raise ValueError(f"unknown roll mode {mode!r}; use 'travel' or 'fixed'")
+    return rotations_from_roll(z, e, roll)
+
+
+def bound_direction_rate(directions: ArrayLike, s: ArrayLike, max_rate_rad_m: float) -> F64:
+    """Unit directions (N, 3) close to ``directions`` that turn at most ``max_rate_rad_m`` per unit of ``s`` about each axis.
+
+    The directions are mapped to the tangent plane of their mean by the azimuthal equidistant
+    map (a direction at angle theta from the mean lies theta from the plane's origin, toward
+    it), each of the two coordinates is bounded to ``max_rate`` by :func:`lipschitz_midpoint`,
+    and the result is mapped back. The map back onto the sphere shortens distances, so a
+    turn about one axis of the plane (a cylinder's, a bend's) is bounded to ``max_rate``
+    exactly, and any turn to at most ``sqrt(2)`` times it. Directions more than 80 degrees
+    from their mean are returned as they are (no such surface is taught).
+    """
+    d = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
+    x = np.asarray(s, dtype=np.float64).reshape(-1)
+    n = d.shape[0]
+    if n < 2:
+        return d.copy()
+    m = d.sum(axis=0)
+    m /= np.linalg.norm(m)
+    c = np.clip(d @ m, -1.0, 1.0)
+    if np.min(c) < np.cos(np.radians(80.0)):
+        return d.copy()
+    # the plane's axes: the directions' main axis of variation and the one across it
+    w = d - c[:, None] * m
+    _, sv, vt = np.linalg.svd(w, full_matrices=False)
+    e1 = vt[0] - (vt[0] @ m) * m
+    if sv[0] < 1e-9 or np.linalg.norm(e1) < 1e-6:  # all along the mean: any axis
+        e1 = np.cross(m, [1.0, 0.0, 0.0] if abs(m[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(m, e1)
+    theta = np.arccos(c)
+    sw = np.linalg.norm(w, axis=1)
+    k = np.where(sw > 1e-12, theta / np.maximum(sw, 1e-12), 1.0)
+    u, v = k * (w @ e1), k * (w @ e2)
+    r = float(max_rate_rad_m)
+    u, v = lipschitz_midpoint(u, x, r), lipschitz_midpoint(v, x, r)
+    th = np.hypot(u, v)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        dirn = np.where(th[:, None] > 1e-12, (u[:, None] * e1 + v[:, None] * e2) / th[:, None], 0.0)
+    out = np.cos(th)[:, None] * m + np.sin(th)[:, None] * dirn
+    return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+
+def bound_rates(
+    rotations: ArrayLike,
+    positions: ArrayLike,
+    max_tilt_rate_rad_m: float | None,
+    max_roll_rate_rad_m: float | None,
+    hold_at: ArrayLike | None = None,
+    hold_m: float = 0.004,
+) -> F64:
+    """Tool orientations (N, 3, 3) whose axis and roll turn at most the given rates per metre of travel.
+
+    The rates of :func:`tool_rotations` hold per unit of the curve's parameter (the chord
+    length between the input points), but where the curve through the points turns sharply
+    it moves less than its parameter between waypoints, and the tool turns faster per
+    millimetre of real travel; the normals themselves carry the estimator's jitter (2.5
+    degrees over 0.8 mm at the start of a stroke on the corpus's cylinder), which turns the
+    wrist faster than the joint speed allows at ``--speed``. Here the tool axis (z) is bounded
+    by :func:`bound_direction_rate` and then the roll about it, measured from a reference
+    parallel-transported along the waypoints, by :func:`lipschitz_midpoint`, both over the
+    waypoints' own arc length. None leaves that rate as it is.
+
+    ``hold_at`` (K,) are indices of waypoints where the finger rested (a stall): the roll is
+    held at its value there over ``hold_m`` of travel either side (4 mm; the rate bound then
+    ramps into the hold, by at most half its length, so the roll is constant within 2 mm of
+    the stall), so the tool does not turn where the finger stood still.
+    """
+    r = np.asarray(rotations, dtype=np.float64).reshape(-1, 3, 3)
+    p = as_points3(positions, "positions", finite=True)
+    if r.shape[0] < 2:
+        return r.copy()
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    z = r[:, :, 2]
+    if max_tilt_rate_rad_m is not None:
+        z = bound_direction_rate(z, s, max_tilt_rate_rad_m)
+    e = tangent_references(z, r[0][:, 0], transport=True)
+    f = np.cross(z, e)
+    x = r[:, :, 0]
+    roll = np.unwrap(np.arctan2(np.sum(x * f, axis=1), np.sum(x * e, axis=1)))
+    if max_roll_rate_rad_m is not None:
+        for k in np.asarray(hold_at if hold_at is not None else [], dtype=np.int64).reshape(-1):
+            roll[np.abs(s - s[k]) <= hold_m] = roll[k]
+        roll = lipschitz_midpoint(roll, s, max_roll_rate_rad_m)
     return rotations_from_roll(z, e, roll)

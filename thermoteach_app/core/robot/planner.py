@@ -2,7 +2,8 @@
 
 sensor-frame contact points and normals -> base frame (rig's ``T_base_sensor``) -> outliers
 removed (kept in the path's provenance) -> strokes split at lift-offs -> per stroke: stalls and
-near-duplicates merged -> smoothing (ends kept) -> tool orientation (tool z into the surface,
+near-duplicates merged -> sharp corners found and their vertices put in -> smoothing (ends and
+corners kept) -> tool orientation (tool z into the surface,
 smooth roll with a bounded rate) -> resampling (chord tolerance or fixed spacing, slerped
 orientations) -> approach/retreat along the tool axis -> strokes joined by transfer moves ->
 :class:`RobotPath` (joint solution on one IK branch).
@@ -19,9 +20,10 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from thermoteach_app.core.frames import BASE, SENSOR
 from thermoteach_app.core.geometry import Transform
-from thermoteach_app.core.robot.interpolate import approach_retreat, resample, smooth_series
+from thermoteach_app.core.robot.corners import DEFAULT_CORNERS, CornerConfig, find_corners
+from thermoteach_app.core.robot.interpolate import approach_retreat, resample, smooth_curve, smooth_series
 from thermoteach_app.core.robot.kinematics import URModel, get_model
-from thermoteach_app.core.robot.orientation import RollMode, tool_rotations
+from thermoteach_app.core.robot.orientation import RollMode, bound_rates, smooth_over_length, tool_rotations
 from thermoteach_app.core.robot.outliers import DEFAULT_OUTLIERS, OutlierConfig, flag_outliers, robust_normals
 from thermoteach_app.core.robot.path import APPROACH, DEFAULT_SEED, RobotPath
 from thermoteach_app.core.robot.segments import merge_stalls, split_segments
@@ -66,6 +68,24 @@ class PlanConfig:
         the default contact speed of 50 mm/s wrist 3 turns at most 0.87 rad/s, inside the
         teaching joint speed of 1 rad/s. A sharper turn of the stroke is blended over
         ``turn / rate`` of path.
+    normal_smoothing_m:
+        After the moving average, the normals are smoothed again over arc length with a
+        Gaussian of this standard deviation (6 mm; a local linear fit, see
+        :func:`~thermoteach_app.core.robot.orientation.smooth_over_length`): the
+        estimator's normals jitter by a degree or two from point to point on a flat plate,
+        which tilts the tool back and forth and, at a corner where the tool also rolls, turns
+        the wrists faster than the joint speed allows at ``--speed``. Over +-6 mm the
+        corpus's cylinder (150 mm radius) turns by 2.3 degrees either side, which a symmetric
+        average keeps centred. 0 or None: off; off too with ``smoothing_window`` below 3.
+    max_tilt_rate_rad_m:
+        Largest rate at which the tool axis tilts along the path: half a degree per millimetre
+        (8.7 rad/m), above the corpus's most curved surfaces (the 150 mm radius cylinder turns
+        its normal at 6.7 rad/m, the free-form bump at about 8) and well under the estimator's
+        normal jitter (2.5 degrees over 0.8 mm). With a 150 mm tool a tilt turns the arm's
+        joints about 1.5 times as fast as the tool, so that at 50 mm/s the wrists stay within
+        the teaching joint speed of 1 rad/s together with the roll. The roll and tilt bounds
+        are applied again over the waypoints' own travel after resampling
+        (:func:`~thermoteach_app.core.robot.orientation.bound_rates`). None: unbounded.
     merge_radius_m:
         Consecutive contact points within this radius of their centroid become one point
         (:func:`~thermoteach_app.core.robot.segments.merge_stalls`): 1.5 mm.
@@ -97,6 +117,12 @@ class PlanConfig:
         Cartesian segment.
     curve:
         ``"spline"`` or ``"linear"`` underlying curve.
+    corners:
+        How sharp corners are found (:func:`~thermoteach_app.core.robot.corners.find_corners`);
+        None: none are. At a corner the vertex where the two sides' lines meet replaces the
+        estimator's point on the rounded corner, the positions are smoothed on each side on
+        its own and the spline is broken there: a finger's corner stays a corner instead of
+        being cut by 2-4 mm (the stroke corpus's zigzags and polylines).
     approach_m:
         20 mm approach and retreat along the tool axis: clears a finger-scale bump on the part.
     tcp:
@@ -112,6 +138,8 @@ class PlanConfig:
     roll_offset_rad: float = 0.0
     roll_window_m: float = 0.015
     max_roll_rate_rad_m: float = float(np.radians(1.0) / 1e-3)
+    normal_smoothing_m: float | None = 0.006
+    max_tilt_rate_rad_m: float | None = float(np.radians(0.5) / 1e-3)
     merge_radius_m: float = 0.0015
     dwell: bool = False
     min_dwell_s: float = 0.5
@@ -123,6 +151,7 @@ class PlanConfig:
     spacing_m: float | None = None
     max_spacing_m: float | None = 0.01
     curve: Literal["spline", "linear"] = "spline"
+    corners: CornerConfig | None = DEFAULT_CORNERS
     approach_m: float = 0.02
     tcp: tuple[float, float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     q_seed: tuple[float, float, float, float, float, float] = DEFAULT_SEED
@@ -153,10 +182,20 @@ def _plan_stroke(
     dwell = (
         np.where(merged.duration_s >= config.min_dwell_s, merged.duration_s, 0.0) if config.dwell else None
     )
+    dur = merged.duration_s
+    breaks = np.zeros(0, dtype=np.int64)
+    if config.corners is not None:
+        p, nrm, tm, dur, breaks = _put_in_corners(p, nrm, tm, dur, config.corners)
+        if dwell is not None:
+            dwell = np.where(dur >= config.min_dwell_s, dur, 0.0)
     window = _smoothing_points(p, config)
     if window >= 3:
-        p = smooth_series(p, window)
+        bounds = np.concatenate([[0], breaks, [p.shape[0] - 1]])
+        for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+            p[a : b + 1] = smooth_curve(p[a : b + 1], window)  # ends (and corners) kept
         nrm = smooth_series(nrm, window, ends="shrink")  # an end normal is no fixed point
+        if config.normal_smoothing_m:
+            nrm = smooth_over_length(nrm, p, config.normal_smoothing_m)
     nrm = nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
     rot = tool_rotations(
         nrm,
@@ -168,7 +207,8 @@ def _plan_stroke(
         window_m=config.roll_window_m,
         max_roll_rate_rad_m=config.max_roll_rate_rad_m,
     )
-    keep = None if dwell is None else np.flatnonzero(dwell > 0)
+    # where the finger rested: a waypoint (with the dwell, if any), the roll held around it
+    keep = np.flatnonzero(dur >= config.min_dwell_s)
     if p.shape[0] >= 2:
         p_in = p
         p, rot = resample(
@@ -179,6 +219,12 @@ def _plan_stroke(
             config.curve,
             max_spacing_m=config.max_spacing_m,
             keep=keep if config.spacing_m is None else None,
+            breaks=breaks,
+        )
+        travel = config.roll_mode in ("travel", "path")
+        hold = [int(np.argmin(np.linalg.norm(p - p_in[k], axis=1))) for k in keep]
+        rot = bound_rates(
+            rot, p, config.max_tilt_rate_rad_m, config.max_roll_rate_rad_m if travel else None, hold
         )
         if dwell is not None:
             # the dwell goes to the waypoint at the stall's point
@@ -193,6 +239,41 @@ def _plan_stroke(
         first = int(np.argmax(kinds == 1))
         dw[first : first + dwell.shape[0]] = dwell
     return pos, rot, kinds, dw
+
+
+def _put_in_corners(
+    p: F64, nrm: F64, tm: F64, dur: F64, config: CornerConfig
+) -> tuple[F64, F64, F64, F64, NDArray[np.int64]]:
+    """The stroke's points with each sharp corner's vertex put in; the vertices' indices.
+
+    The point on the rounded corner, if any, is taken out; the curve breaks at the vertices.
+
+    A vertex gets the time halfway between its neighbours', their mean normal and no dwell.
+    """
+    corners = find_corners(p, config)
+    if not corners:
+        return p.copy(), nrm, tm, dur, np.zeros(0, dtype=np.int64)
+    pos, nr, ts, du, br = [], [], [], [], []
+    start = 0
+    for c in corners:
+        a, b = c.last_before, c.first_after
+        pos.append(p[start : a + 1])
+        nr.append(nrm[start : a + 1])
+        ts.append(tm[start : a + 1])
+        du.append(dur[start : a + 1])
+        br.append(sum(len(x) for x in pos))
+        v = nrm[a] + nrm[b]
+        pos.append(c.vertex[None])
+        nr.append((v / np.linalg.norm(v))[None])
+        ts.append(np.array([0.5 * (tm[a] + tm[b])]))
+        du.append(np.zeros(1))
+        start = b
+    pos.append(p[start:])
+    nr.append(nrm[start:])
+    ts.append(tm[start:])
+    du.append(dur[start:])
+    breaks = np.asarray(br, dtype=np.int64)
+    return np.concatenate(pos), np.concatenate(nr), np.concatenate(ts), np.concatenate(du), breaks
 
 
 def _transfer(p0: F64, r0: F64, p1: F64, r1: F64, step_m: float, angle_rad: float = 0.05) -> tuple[F64, F64]:
