@@ -16,19 +16,24 @@ A corner is only taken where the evidence is clear, so that a curve is never mad
   ``max_side_m`` is fitted), whose points all lie within ``max_residual_m`` of its fitted line
   (a 10 mm chord of a 20 mm radius arc bows by 0.6 mm, the estimator's jitter is about
   0.3 mm on a line);
-* the lines turn by at least ``min_turn_rad`` (40 degrees; the corpus's sharpest corner is a
-  30 degree "V", a 150 degree turn, its zigzag turns 106-118 degrees, its polylines 90 and 135);
+* the lines turn by at least ``min_turn_rad`` (60 degrees; the corpus's sharpest corner is a
+  30 degree "V", a 150 degree turn, its zigzag turns 106-118 degrees, its polylines 90 and 135;
+  a gentler bend is left to the smoothing, which cuts it by little);
 * each side is straighter than a circle through both runs would be (the bow of a run of
   length L on a circle that turns by the corner's angle over the distance D between the runs'
   middles is L^2 phi / (8 D); the fitted line's residual must stay under ``straightness``
   times 2/3 of it): the inner turns of a spiral, sampled every 5 mm, look like corners
   otherwise;
+* the turn is at the corner: the steps within the two sides turn, in the corner's sense,
+  by less than ``max_side_turn`` (a quarter) of the corner's angle in all (on a 20 mm radius
+  sampled every 5 mm each step turns 14 degrees the same way; on a corner's straight sides the
+  steps scatter about zero);
 * the lines meet (their closest points at most ``max_skew_m`` apart) ahead of the last point
   of the first run and behind the first point of the second, within ``max_reach_m`` of both
   and within ``max_cut_m`` (3 mm) of the polyline through the points around the corner.
 
 At most one point between the two runs (the estimator's point on the rounded corner) is left
-out; the vertex replaces it.
+out, and only with a point more than ``min_points`` on each side; the vertex replaces it.
 """
 
 from __future__ import annotations
@@ -45,7 +50,7 @@ F64 = NDArray[np.float64]
 class CornerConfig:
     """Thresholds of :func:`find_corners` (see the module docstring)."""
 
-    min_turn_rad: float = float(np.radians(40.0))
+    min_turn_rad: float = float(np.radians(60.0))
     min_side_m: float = 0.006
     max_side_m: float = 0.015
     min_points: int = 3
@@ -54,6 +59,7 @@ class CornerConfig:
     max_reach_m: float = 0.008
     straightness: float = 0.7
     max_cut_m: float = 0.003
+    max_side_turn: float = 0.25
 
     def __post_init__(self) -> None:
         for name in (
@@ -65,6 +71,7 @@ class CornerConfig:
             "max_reach_m",
             "straightness",
             "max_cut_m",
+            "max_side_turn",
         ):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and np.isfinite(v) and v > 0):
@@ -152,6 +159,8 @@ def _candidate(p: F64, s: F64, a: int, b: int, cfg: CornerConfig) -> tuple[Corne
     ra, rb = _run(s, a, -1, cfg), _run(s, b, +1, cfg)
     if ra is None or rb is None:
         return None
+    if b - a > 1 and min(ra.size, rb.size) <= cfg.min_points:
+        return None  # leaving a point out needs a point more on each side
     ca, da, ea = _fit_line(p[ra])
     cb, db, eb = _fit_line(p[rb])
     if max(ea, eb) > cfg.max_residual_m:
@@ -167,6 +176,18 @@ def _candidate(p: F64, s: F64, a: int, b: int, cfg: CornerConfig) -> tuple[Corne
         length = float(s[run[-1]] - s[run[0]])
         if err > cfg.straightness * (2.0 / 3.0) * length**2 * turn / (8.0 * between):
             return None
+    # the turn happens at the corner, not along its sides: on a curve each side's own steps
+    # turn the same way as the corner (an arc of radius 20 mm sampled every 5 mm: 14 degrees a
+    # step), on a corner they scatter about zero
+    axis = np.cross(da, db)
+    axis /= np.linalg.norm(axis)
+    inside = 0.0
+    for run in (ra, rb):
+        u = np.diff(p[run], axis=0)
+        u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-12)
+        inside += float(np.sum(np.arctan2(np.cross(u[:-1], u[1:]) @ axis, np.sum(u[:-1] * u[1:], axis=1))))
+    if inside > cfg.max_side_turn * turn:
+        return None
     met = _meet(ca, da, cb, db)
     if met is None or met[1] > cfg.max_skew_m:
         return None
@@ -181,7 +202,12 @@ def _candidate(p: F64, s: F64, a: int, b: int, cfg: CornerConfig) -> tuple[Corne
     # the samples cut a true corner by little (2.4 mm at a 118 degree turn sampled 5 and 2.4 mm
     # from it); a vertex further from them is two lines of a curve meeting far outside it
     # (3 mm: also the distance from the recorded points that ``check`` allows)
-    if _polyline_distance(v, p[a : b + 1]) > cfg.max_cut_m:
+    # nor further than a corner anywhere in the gap between the runs could be: a vertex that
+    # sees a chord of length g under the interior angle pi - turn lies at most
+    # (g / 2) tan(turn / 2) from it (inscribed angles), plus the sides' residual
+    cut = _polyline_distance(v, p[a : b + 1])
+    gap = float(np.linalg.norm(p[b] - p[a]))
+    if cut > min(cfg.max_cut_m, 0.5 * gap * np.tan(turn / 2) + max(ea, eb)):
         return None
     return Corner(v, a, b, turn), max(ea, eb)
 
@@ -190,8 +216,8 @@ def find_corners(positions_m: ArrayLike, config: CornerConfig = DEFAULT_CORNERS)
     """The sharp corners of a stroke's points (M, 3) in travel order, in order along it.
 
     Every gap between consecutive points, and every point (left out), is tried as a corner;
-    of overlapping candidates the one whose sides fit their lines best is kept, so each corner
-    is found once. Corners share no points: a side run may be another corner's side, but the
+    of overlapping candidates one that leaves no point out is preferred, then the one whose
+    sides fit their lines best, so each corner is found once. Corners share no points: a side run may be another corner's side, but the
     points between runs are never another corner's.
     """
     p = np.asarray(positions_m, dtype=np.float64).reshape(-1, 3)
@@ -205,10 +231,11 @@ def find_corners(positions_m: ArrayLike, config: CornerConfig = DEFAULT_CORNERS)
             if b < n:
                 c = _candidate(p, s, a, b, config)
                 if c is not None:
-                    found.append((c[1], c[0]))
-    found.sort(key=lambda x: x[0])
+                    found.append((b - a, c[1], c[0]))
+    # no point left out where the sides fit without leaving one out, then the straightest sides
+    found.sort(key=lambda x: (x[0], x[1]))
     chosen: list[Corner] = []
-    for _, c in found:
+    for _, _, c in found:
         # the same corner seen from a neighbouring gap: its vertex is near, or the gaps touch
         if any(
             np.linalg.norm(c.vertex - o.vertex) < config.min_side_m

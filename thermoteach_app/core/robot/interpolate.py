@@ -42,6 +42,28 @@ def pose_vectors(T: ArrayLike) -> F64:  # noqa: N803
     return np.concatenate([t[:, :3, 3], Rotation.from_matrix(t[:, :3, :3]).as_rotvec()], axis=1)
 
 
+def continuous_rotvecs(rotvecs: ArrayLike) -> F64:
+    """(N, 3) rotation vectors of the same rotations, each the form nearest the previous row's.
+
+    A rotation by ``theta`` about ``a`` is also one by ``theta - 2 pi`` about ``a`` (the vector
+    ``v (1 - 2 pi / |v|)``, pointing the other way). :meth:`Rotation.as_rotvec` always gives
+    the form with ``|v| <= pi``, so a tool pointing down with its x axis near a half turn
+    jumps between, say, ``[-2.30, 2.13, 0.00]`` and ``[2.25, -2.19, 0.00]`` from one waypoint
+    to the next: the same orientation and no wrist motion, but a program that reads as if the
+    tool spun round. Row 0 keeps its form; each next row takes whichever of the two forms lies
+    nearer the row before it (``|v|`` may then exceed pi, which URScript takes as well).
+    """
+    v = np.array(rotvecs, dtype=np.float64).reshape(-1, 3)
+    for i in range(1, v.shape[0]):
+        th = float(np.linalg.norm(v[i]))
+        if th < 1e-9:
+            continue
+        alt = v[i] * (1.0 - 2.0 * np.pi / th)
+        if np.linalg.norm(alt - v[i - 1]) < np.linalg.norm(v[i] - v[i - 1]):
+            v[i] = alt
+    return v
+
+
 def pose_from_vectors(v: ArrayLike) -> F64:
     """(N, 4, 4) poses of (N, 6) URScript pose vectors."""
     v = np.array(v, dtype=np.float64).reshape(-1, 6)

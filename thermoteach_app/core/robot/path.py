@@ -14,7 +14,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from thermoteach_app.core.robot.checks import DEFAULT_CHECKS, CheckConfig, CheckReport, check_path
-from thermoteach_app.core.robot.interpolate import flange_poses, pose_matrices, pose_vectors
+from thermoteach_app.core.robot.interpolate import (
+    continuous_rotvecs,
+    flange_poses,
+    pose_matrices,
+    pose_vectors,
+)
 from thermoteach_app.core.robot.kinematics import URModel, get_model, solve_path_ik
 from thermoteach_app.core.robot.timing import DEFAULT_LIMITS, JointTrajectory, RobotLimits, time_parameterize
 
@@ -119,8 +124,15 @@ class RobotPath:
 
     @property
     def pose_vectors(self) -> F64:
-        """(N, 6) TCP poses as URScript vectors [x, y, z, rx, ry, rz] (m, axis-angle rad)."""
-        return pose_vectors(self.poses)
+        """(N, 6) TCP poses as URScript vectors [x, y, z, rx, ry, rz] (m, axis-angle rad).
+
+        Consecutive rotation vectors are continuous (:func:`continuous_rotvecs`): near a half
+        turn each takes the equivalent form nearest the one before, as an integrator reading
+        the script expects of a tool that does not spin.
+        """
+        v = pose_vectors(self.poses)
+        v[:, 3:] = continuous_rotvecs(v[:, 3:])
+        return v
 
     @property
     def joints(self) -> F64:

@@ -178,16 +178,11 @@ def _plan_stroke(
     """Waypoints (positions, rotations, kinds, dwell) of one stroke, approach and retreat included."""
     times = t if t is not None else np.arange(p.shape[0], dtype=np.float64)
     merged = merge_stalls(times, p, nrm, config.merge_radius_m)
-    p, nrm, tm = merged.positions_m, merged.normals, merged.times_s
-    dwell = (
-        np.where(merged.duration_s >= config.min_dwell_s, merged.duration_s, 0.0) if config.dwell else None
-    )
-    dur = merged.duration_s
+    p, nrm, tm, dur = merged.positions_m, merged.normals, merged.times_s, merged.duration_s
     breaks = np.zeros(0, dtype=np.int64)
     if config.corners is not None:
         p, nrm, tm, dur, breaks = _put_in_corners(p, nrm, tm, dur, config.corners)
-        if dwell is not None:
-            dwell = np.where(dur >= config.min_dwell_s, dur, 0.0)
+    dwell = np.where(dur >= config.min_dwell_s, dur, 0.0) if config.dwell else None
     window = _smoothing_points(p, config)
     if window >= 3:
         bounds = np.concatenate([[0], breaks, [p.shape[0] - 1]])

@@ -83,7 +83,11 @@ class MergedPoints:
 
 
 def merge_stalls(
-    times_s: ArrayLike, positions_m: ArrayLike, normals: ArrayLike, radius_m: float = 0.0015
+    times_s: ArrayLike,
+    positions_m: ArrayLike,
+    normals: ArrayLike,
+    radius_m: float = 0.0015,
+    stall_speed_m_s: float = 0.02,
 ) -> MergedPoints:
     """Merge each run of consecutive points that stays within ``radius_m`` of its centroid.
 
@@ -102,6 +106,11 @@ def merge_stalls(
         (N, 3) unit normals.
     radius_m:
         Merge radius; 0 merges only exact duplicates.
+    stall_speed_m_s:
+        A point more than ``radius_m`` from the one before it, reached faster than this
+        (20 mm/s, twice the slowest teaching stroke), is no stall and joins no run: the two
+        samples either side of a sharp corner lie close together in space (3 mm apart for
+        2.5 mm either side of a 106 degree turn at 50 mm/s) and merging them cut the corner.
     """
     t = np.asarray(times_s, dtype=np.float64).reshape(-1)
     p = np.asarray(positions_m, dtype=np.float64).reshape(-1, 3)
@@ -116,7 +125,10 @@ def merge_stalls(
     for i in range(1, n):
         centroid = (total + p[i]) / (count + 1)
         members = p[starts[-1] : i + 1]
-        if np.all(np.linalg.norm(members - centroid, axis=1) <= radius_m):
+        step = float(np.linalg.norm(p[i] - p[i - 1]))
+        dt = float(t[i] - t[i - 1])
+        moving = step > radius_m and step > stall_speed_m_s * dt
+        if not moving and np.all(np.linalg.norm(members - centroid, axis=1) <= radius_m):
             total += p[i]
             count += 1
         else:
