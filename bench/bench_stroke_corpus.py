@@ -448,6 +448,11 @@ def evaluate_robot(
     d_joint = point_polyline_distances(np.concatenate(jp), poly_base) if jp else np.zeros(0)
     out["robot_dev_mm"] = _stats_mm(d_lin)
     out["playback_dev_mm"] = _stats_mm(d_joint)
+    # the planner's input: the kept contact points against the true stroke (the estimator's
+    # share of the robot path's deviation; the rest is the planner's)
+    out["kept_contact_dev_mm"] = _stats_mm(
+        point_polyline_distances(contact_base, poly_base) if len(contact_base) else np.zeros(0)
+    )
     if d_lin.size:
         worst = np.concatenate(lin)[int(np.argmax(d_lin))]
         near = np.linalg.norm(contact_base - worst, axis=1) < 0.005
@@ -545,7 +550,29 @@ def measure(stroke: Stroke, folder: Path, contact: Any, speed_m_s: float) -> dic
             }
         r["robots"][robot] = rr
     r["targets"] = targets(r)
+    r["dev_causes"] = dev_causes(r)
     return r
+
+
+def dev_causes(r: dict[str, Any]) -> dict[str, str]:
+    """Who misses each deviation target on the UR5e's path: ``"estimator"`` or ``"planner"``.
+
+    The maximum: the estimator where the kept contact points within 5 mm of the worst robot
+    point are themselves more than 2 mm off the true stroke (the planner was given a stroke
+    outside the target there), else the planner. The p95: the estimator where the kept contact
+    points' own p95 is above 1 mm, else the planner. Only for missed targets.
+    """
+    a = r["robots"][ROBOTS[0]]
+    out: dict[str, str] = {}
+    if not a.get("planned"):
+        return out
+    if not r["targets"]["dev_max"]:
+        near = a.get("contact_dev_near_worst_mm")
+        out["dev_max"] = "estimator" if near is not None and near > MAX_DEV_MM else "planner"
+    if not r["targets"]["dev_p95"]:
+        kept = a["kept_contact_dev_mm"]["p95"]
+        out["dev_p95"] = "estimator" if kept is not None and kept > P95_DEV_MM else "planner"
+    return out
 
 
 def targets(r: dict[str, Any]) -> dict[str, bool]:
@@ -603,6 +630,7 @@ def table(results: list[dict[str, Any]], markdown: bool = False) -> str:
         "speed min/max",
         "check 5e/10e",
         "missed",
+        "dev cause max/p95",
     )
     rows = []
     for r in results:
@@ -624,6 +652,7 @@ def table(results: list[dict[str, Any]], markdown: bool = False) -> str:
                     "-",
                     "-/-",
                     a["error"][:40],
+                    "-",
                 )
             )
             continue
@@ -646,18 +675,37 @@ def table(results: list[dict[str, Any]], markdown: bool = False) -> str:
                 f"{_f(sp['min'], '.2f')}/{_f(sp['max'], '.2f')}",
                 checks,
                 missed,
+                "/".join(
+                    {"estimator": "est", "planner": "plan"}.get(r["dev_causes"].get(k, ""), "-")
+                    for k in ("dev_max", "dev_p95")
+                ),
             )
         )
     n = len(results)
+    causes = {
+        f"{k} {c}": sum(r.get("dev_causes", {}).get(k) == c for r in results)
+        for k in ("dev_max", "dev_p95")
+        for c in ("estimator", "planner")
+    }
+    cause_line = ", ".join(f"{k} {v}" for k, v in causes.items())
     counts = "  ".join(f"{k} {sum(r['targets'][k] for r in results)}/{n}" for k in TARGET_NAMES)
     if markdown:
         lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         lines += ["| " + " | ".join(row) + " |" for row in rows]
-        return "\n".join(lines) + f"\n\nStrokes meeting each target: {counts}\n"
+        return (
+            "\n".join(lines)
+            + f"\n\nStrokes meeting each target: {counts}\n\nDeviation misses by cause: {cause_line}\n"
+        )
     widths = [max(len(h), *(len(row[i]) for row in rows)) for i, h in enumerate(head)]
     fmt = "  ".join(f"{{:{w}s}}" for w in widths)
     return "\n".join(
-        [fmt.format(*head), *(fmt.format(*row) for row in rows), "", f"meeting each target: {counts}"]
+        [
+            fmt.format(*head),
+            *(fmt.format(*row) for row in rows),
+            "",
+            f"meeting each target: {counts}",
+            f"deviation misses by cause: {cause_line}",
+        ]
     )
 
 
@@ -813,6 +861,10 @@ def main(argv: list[str] | None = None) -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         clean = [{k: v for k, v in r.items() if k != "_plot"} for r in results]
         summary = {k: sum(r["targets"][k] for r in results) for k in TARGET_NAMES}
+        summary["dev_miss_causes"] = {
+            k: {c: sum(r["dev_causes"].get(k) == c for r in results) for c in ("estimator", "planner")}
+            for k in ("dev_max", "dev_p95")
+        }
         settings = {
             "speed_m_s": args.speed,
             "tcp": list(TCP),
