@@ -459,6 +459,7 @@ def evaluate_robot(
         cp = point_polyline_distances(contact_base[near], poly_base) if near.any() else np.zeros(1)
         out["worst_robot_point_base_m"] = worst.tolist()
         out["contact_dev_near_worst_mm"] = float(cp.max() * 1e3)
+        out["contact_gap_at_worst_mm"] = float(np.min(np.linalg.norm(contact_base - worst, axis=1)) * 1e3)
     # roll between consecutive contact waypoints
     roll = np.concatenate([_roll_steps(path.rotations[r]) for r in runs if r.size > 1] or [np.zeros(0)])
     out["roll_step_deg"] = {
@@ -559,7 +560,9 @@ def dev_causes(r: dict[str, Any]) -> dict[str, str]:
 
     The maximum: the estimator where the kept contact points within 5 mm of the worst robot
     point are themselves more than 2 mm off the true stroke (the planner was given a stroke
-    outside the target there), else the planner. The p95: the estimator where the kept contact
+    outside the target there), or where no kept contact point lies within 4 mm of it (the
+    estimator found none there: the path crosses a gap, a corner the contact points skip),
+    else the planner. The p95: the estimator where the kept contact
     points' own p95 is above 1 mm, else the planner. Only for missed targets.
     """
     a = r["robots"][ROBOTS[0]]
@@ -568,7 +571,9 @@ def dev_causes(r: dict[str, Any]) -> dict[str, str]:
         return out
     if not r["targets"]["dev_max"]:
         near = a.get("contact_dev_near_worst_mm")
-        out["dev_max"] = "estimator" if near is not None and near > MAX_DEV_MM else "planner"
+        gap = a.get("contact_gap_at_worst_mm")
+        off = near is not None and near > MAX_DEV_MM
+        out["dev_max"] = "estimator" if off or (gap is not None and gap > 4.0) else "planner"
     if not r["targets"]["dev_p95"]:
         kept = a["kept_contact_dev_mm"]["p95"]
         out["dev_p95"] = "estimator" if kept is not None and kept > P95_DEV_MM else "planner"

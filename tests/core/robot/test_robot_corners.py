@@ -160,7 +160,7 @@ def test_the_roll_is_held_around_a_stall_and_bounded_elsewhere():
     rot = np.stack([x, np.cross(z, x), z], axis=2)
     out = bound_rates(rot, p, None, np.radians(1.0) / 1e-3, hold_at=[30])
     got = np.unwrap(np.arctan2(out[:, 1, 0], out[:, 0, 0]))
-    near = np.abs(s - s[30]) <= 0.002 + 1e-12
+    near = np.abs(s - s[30]) <= 0.003 + 1e-12
     assert np.ptp(got[near]) < 1e-9
     assert np.all(np.abs(np.diff(got)) <= np.radians(1.0) + 1e-9)
     np.testing.assert_allclose(out[:, :, 2], z, atol=1e-12)

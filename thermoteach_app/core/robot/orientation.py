@@ -397,7 +397,7 @@ def bound_rates(
     max_tilt_rate_rad_m: float | None,
     max_roll_rate_rad_m: float | None,
     hold_at: ArrayLike | None = None,
-    hold_m: float = 0.004,
+    hold_m: float = 0.003,
 ) -> F64:
     """Tool orientations (N, 3, 3) whose axis and roll turn at most the given rates per metre of travel.
 
@@ -412,9 +412,9 @@ def bound_rates(
     waypoints' own arc length. None leaves that rate as it is.
 
     ``hold_at`` (K,) are indices of waypoints where the finger rested (a stall): the roll is
-    held at its value there over ``hold_m`` of travel either side (4 mm; the rate bound then
-    ramps into the hold, by at most half its length, so the roll is constant within 2 mm of
-    the stall), so the tool does not turn where the finger stood still.
+    held at its value there over ``hold_m`` of travel either side (3 mm: the estimator places a
+    stall within about 0.5 mm of where the finger stood), so the tool does not turn where the
+    finger stood still; the rate bound is taken over the travel outside the holds.
     """
     r = np.asarray(rotations, dtype=np.float64).reshape(-1, 3, 3)
     p = as_points3(positions, "positions", finite=True)
@@ -429,7 +429,22 @@ def bound_rates(
     x = r[:, :, 0]
     roll = np.unwrap(np.arctan2(np.sum(x * f, axis=1), np.sum(x * e, axis=1)))
     if max_roll_rate_rad_m is not None:
-        for k in np.asarray(hold_at if hold_at is not None else [], dtype=np.int64).reshape(-1):
-            roll[np.abs(s - s[k]) <= hold_m] = roll[k]
-        roll = lipschitz_midpoint(roll, s, max_roll_rate_rad_m)
+        held = np.asarray(hold_at if hold_at is not None else [], dtype=np.int64).reshape(-1)
+        s_eff = s.copy()
+        if held.size:
+            # each hold's stretch of travel counts as no travel at all, so the rate bound can
+            # only keep the roll constant there (and ramps outside it, at the rate)
+            lo, hi = s[held] - hold_m, s[held] + hold_m
+            order = np.argsort(lo)
+            spans: list[list[float]] = []
+            for a, b in zip(lo[order], hi[order], strict=True):
+                if spans and a <= spans[-1][1]:
+                    spans[-1][1] = max(spans[-1][1], b)
+                else:
+                    spans.append([a, b])
+            for a, b in spans:
+                s_eff -= np.clip(s - a, 0.0, b - a)
+            for k in held:
+                roll[np.abs(s - s[k]) <= hold_m] = roll[k]
+        roll = lipschitz_midpoint(roll, s_eff, max_roll_rate_rad_m)
     return rotations_from_roll(z, e, roll)
