@@ -22,8 +22,8 @@ from bench.bench_stroke_corpus import (
 )
 from thermoteach_app.cli.robot import _limits, plan_config
 
-TESTED = ("q-line-lift-50", "q-line-pause-50")
-#: Rendering two quarter-resolution strokes takes 1 to 5 minutes on two shared cores.
+TESTED = ("q-line-lift-50", "q-line-pause-50", "q-L-plate-50")
+#: Rendering three quarter-resolution strokes takes 2 to 8 minutes on two shared cores.
 SLOW, LONG = pytest.mark.slow, pytest.mark.timeout(900)
 
 
@@ -67,3 +67,18 @@ def test_a_lift_and_re_touch_is_two_strokes_within_the_deviation_targets(results
         assert a["robot_dev_mm"]["max"] <= MAX_DEV_MM and a["robot_dev_mm"]["p95"] <= P95_DEV_MM
         assert a["playback_dev_mm"]["max"] <= MAX_DEV_MM
     assert results["q-line-pause-50"]["robots"]["ur5e"]["rest_turns"][0]["roll_turn_deg"] <= 1.0
+
+
+@SLOW
+@LONG
+def test_a_right_angle_corner_is_kept_within_the_deviation_targets(results):
+    """The L's 90 degree corner at quarter resolution stays within both deviation targets.
+
+    (Its contact points are dense enough at the corner that no vertex is put in: the corner
+    reconstruction itself is tested on a zigzag in ``test_robot_corners.py``.)
+    """
+    r = results["q-L-plate-50"]
+    for robot in ROBOTS:
+        a = r["robots"][robot]
+        assert a["robot_dev_mm"]["max"] <= MAX_DEV_MM and a["robot_dev_mm"]["p95"] <= P95_DEV_MM
+        assert a["playback_dev_mm"]["max"] <= MAX_DEV_MM
