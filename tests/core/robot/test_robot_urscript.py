@@ -9,6 +9,7 @@ from thermoteach_app.core.robot.interpolate import pose_from_vectors
 from thermoteach_app.core.robot.kinematics import forward_kinematics
 from thermoteach_app.core.robot.planner import PlanConfig, plan_robot_path
 from thermoteach_app.core.robot.urscript import (
+    blend_radii,
     sanitize_program_name,
     servoj_programs,
     urscript_program,
@@ -70,6 +71,26 @@ def test_sharp_corners_never_have_overlapping_blends():
     # neighbouring blends never overlap on the segment between them
     assert np.all(radii[:-1] + radii[1:] <= seg[1:] + 1e-9)
     assert radii.max() > 0.001  # blends are really used
+
+
+def test_a_blend_at_a_sharp_corner_stays_within_the_blend_tolerance():
+    # a 106 degree turn (the simulator's zigzag) between 10 mm segments, and a 3 degree one
+    a = np.radians(53.0)
+    p = np.array(
+        [[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.01 + 0.01 * np.cos(2 * a), 0.01 * np.sin(2 * a), 0.0]]
+    )
+    q = np.array([[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.02, 0.01 * np.tan(np.radians(3.0)), 0.0]])
+    for pts, turn in ((p, 106.0), (q, 3.0)):
+        r = blend_radii(pts)[1]
+        u0, u1 = pts[1] - pts[0], pts[2] - pts[1]
+        u0, u1 = u0 / np.linalg.norm(u0), u1 / np.linalg.norm(u1)
+        assert np.degrees(np.arccos(u0 @ u1)) == pytest.approx(turn, abs=1e-6)
+        # the quadratic blend from r before to r after the waypoint: its middle point
+        mid = 0.25 * (pts[1] - r * u0) + 0.5 * pts[1] + 0.25 * (pts[1] + r * u1)
+        inside = np.linalg.norm(mid - pts[1])
+        assert inside <= 0.25e-3 + 1e-12
+        if turn < 10:
+            assert r == pytest.approx(0.002)  # a smooth curve keeps the full radius
 
 
 def test_exported_joints_and_poses_reproduce_the_path(good_path):

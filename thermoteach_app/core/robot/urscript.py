@@ -74,18 +74,31 @@ def blend_radii(
     blend_max_m: float = 0.002,
     blend_fraction: float = 0.4,
     kinds: NDArray[np.int8] | None = None,
+    blend_tolerance_m: float = 0.25e-3,
 ) -> F64:
     """Blend radius (m) of each move: 0 at both ends, else min(max, fraction x shorter segment).
 
     With ``kinds`` (N,), the first and last contact waypoints get 0 too, so that the tool
     really touches down at the first contact point and lifts off at the last one.
+
+    At a waypoint where the path turns by ``phi``, a blend from ``r`` before it to ``r`` after
+    it (a quadratic curve with the waypoint as its middle control point) passes
+    ``r sin(phi / 2) / 2`` inside the waypoint; the radius is bounded so that this stays within
+    ``blend_tolerance_m`` (0.25 mm, half the resampling's chord tolerance): a 106 degree corner
+    of a zigzag is blended over 0.63 mm instead of 2 mm (which cut it by 0.8 mm), a waypoint on a
+    smooth curve keeps the full radius.
     """
     p = np.asarray(positions_m, dtype=np.float64)
     n = p.shape[0]
     r = np.zeros(n)
     if n > 2:
-        seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        d = np.diff(p, axis=0)
+        seg = np.linalg.norm(d, axis=1)
         r[1:-1] = np.minimum(blend_max_m, blend_fraction * np.minimum(seg[:-1], seg[1:]))
+        u = d / np.maximum(seg, 1e-12)[:, None]
+        half = np.sin(0.5 * np.arccos(np.clip(np.sum(u[:-1] * u[1:], axis=1), -1.0, 1.0)))
+        with np.errstate(divide="ignore"):
+            r[1:-1] = np.minimum(r[1:-1], np.where(half > 1e-9, 2.0 * blend_tolerance_m / half, np.inf))
     if kinds is not None and n > 1:
         k = np.asarray(kinds).reshape(n)
         change = np.zeros(n, dtype=bool)
