@@ -19,14 +19,17 @@ from __future__ import annotations
 import threading
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 from psygnal import Signal
 
-from thermoteach_app.core.estimator.config import EstimatorConfig
-from thermoteach_app.core.estimator.pipeline import ContactEstimator, ContactPoint
 from thermoteach_app.core.frames import Frame, FrameTruth, Label, Rig
+
+if TYPE_CHECKING:
+    from thermoteach_app.core.estimator.config import EstimatorConfig
+    from thermoteach_app.core.estimator.pipeline import ContactPoint
 
 
 @dataclass(frozen=True)
@@ -99,6 +102,8 @@ class LiveEstimate:
     ) -> None:
         if segmentation not in ("classical", "truth"):
             raise ValueError(f"segmentation must be 'classical' or 'truth', got {segmentation!r}")
+        from thermoteach_app.core.estimator.config import EstimatorConfig
+        from thermoteach_app.core.estimator.pipeline import ContactEstimator
         from thermoteach_app.core.segmentation import ClassicalSegmenter
 
         self.rig = rig

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import shutil
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from PySide6.QtCore import Qt, Signal
 from PySide6.QtGui import QAction
@@ -29,13 +30,15 @@ from PySide6.QtWidgets import (
 
 from thermoteach_app.core.cell_status import CellStatus
 from thermoteach_app.core.frames import Frame, FrameTruth
-from thermoteach_app.core.live_estimate import LivePoints
 from thermoteach_app.core.session import LiveSession
 from thermoteach_app.core.thermal_display import ThermalDisplay
 from thermoteach_app.ui.binding import bind, unbind
 from thermoteach_app.ui.sensor_view import SensorViewsWidget
 from thermoteach_app.ui.sources import STROKE_PRESETS
 from thermoteach_app.ui.thermal_controls import ThermalRangeWidget
+
+if TYPE_CHECKING:
+    from thermoteach_app.core.live_estimate import LivePoints
 
 #: Finger speeds the simulated take offers (mm/s): a calm teaching stroke is 20 to 50.
 SPEED_RANGE_MM_S = (5.0, 150.0)

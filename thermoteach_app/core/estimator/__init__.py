@@ -1,36 +1,30 @@
-"""Contact estimator (paper modules 2-3); for now the surface Laplacian ("divergence")."""
+"""Contact estimator (paper modules 2-3): the surface Laplacian, anchors, regions, the pipeline.
 
-from thermoteach_app.core.estimator.laplacian import (
-    DEFAULT_RADIUS_M,
-    LaplacianConfig,
-    LaplacianStencil,
-    build_laplacian_stencil,
-    surface_laplacian,
-    taylor_exponents,
-)
+The public names are imported on first use (:mod:`thermoteach_app.core._lazy`): importing
+``estimator.config`` alone does not load scipy and the compiled kernels.
+"""
 
-__all__ = [
-    "DEFAULT_RADIUS_M",
-    "LaplacianConfig",
-    "LaplacianStencil",
-    "build_laplacian_stencil",
-    "surface_laplacian",
-    "taylor_exponents",
-]
+from __future__ import annotations
 
-# The contact estimator (anchors, candidate regions, posterior) and its runner over a source.
-from thermoteach_app.core.estimator.anchors import Anchor, find_anchor  # noqa: E402
-from thermoteach_app.core.estimator.config import METHODS, EstimatorConfig  # noqa: E402
-from thermoteach_app.core.estimator.pipeline import ContactEstimator, ContactPoint  # noqa: E402
-from thermoteach_app.core.estimator.source import estimate_contact_path, thin_contact_path  # noqa: E402
+from thermoteach_app.core._lazy import lazy_exports
 
-__all__ += [
-    "METHODS",
-    "Anchor",
-    "ContactEstimator",
-    "ContactPoint",
-    "EstimatorConfig",
-    "estimate_contact_path",
-    "find_anchor",
-    "thin_contact_path",
-]
+_LAPLACIAN = "thermoteach_app.core.estimator.laplacian"
+_EXPORTS = {
+    "DEFAULT_RADIUS_M": _LAPLACIAN,
+    "LaplacianConfig": _LAPLACIAN,
+    "LaplacianStencil": _LAPLACIAN,
+    "build_laplacian_stencil": _LAPLACIAN,
+    "surface_laplacian": _LAPLACIAN,
+    "taylor_exponents": _LAPLACIAN,
+    "Anchor": "thermoteach_app.core.estimator.anchors",
+    "find_anchor": "thermoteach_app.core.estimator.anchors",
+    "METHODS": "thermoteach_app.core.estimator.config",
+    "EstimatorConfig": "thermoteach_app.core.estimator.config",
+    "ContactEstimator": "thermoteach_app.core.estimator.pipeline",
+    "ContactPoint": "thermoteach_app.core.estimator.pipeline",
+    "estimate_contact_path": "thermoteach_app.core.estimator.source",
+    "thin_contact_path": "thermoteach_app.core.estimator.source",
+}
+__all__ = sorted(_EXPORTS)
+
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())
