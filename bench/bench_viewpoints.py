@@ -102,16 +102,26 @@ def figures(data: dict, method: str) -> dict:
     if len(path) < 2:
         return out | {"coverage_pct": 0.0}
     every = evaluate_points(path.positions_sensor_m, poly)
-    thin = evaluate_points(thin_contact_path(path, 15).positions_sensor_m, poly)
+    thinned = thin_contact_path(path, 15)
+    thin = evaluate_points(thinned.positions_sensor_m, poly)
     _, arc = project_onto_polyline(path.positions_sensor_m, poly)
     s_poly = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(poly, axis=0), axis=1))])
     # the first passage: a pause or rest makes the stroke's times non-decreasing, not increasing
     s_true = np.interp(path.times_s, data["times"], s_poly)
+    # the step lengths the true finger made between the thinned points' times: the finger
+    # accelerates after touch-down and slows before lift-off, so even a perfect estimate has a
+    # step-length std when the 15 points reach into those phases (at 30-60 Hz they do, at 10 Hz
+    # the first point comes later); the std of the difference is the estimator's own part
+    s_thin = np.interp(thinned.times_s, data["times"], s_poly)
+    true_steps = np.diff(s_thin)
+    est_steps = np.linalg.norm(np.diff(thinned.positions_sensor_m, axis=0), axis=1)
     return out | {
         "coverage_pct": every.coverage_pct,
         "mean_deviation_mm": every.mean_deviation_mm,
         "max_deviation_mm": every.max_deviation_mm,
         "step_length_std_mm": thin.step_length_std_mm,
+        "true_step_std_mm": float(np.std(true_steps) * 1e3),
+        "step_error_std_mm": float(np.std(est_steps - true_steps) * 1e3),
         "lag_mm": float(np.mean(s_true - arc) * 1e3),
     }
 
@@ -141,7 +151,8 @@ def main() -> None:
                 print(
                     f"{json.dumps(sim):100s} seed {seed} {method:15s} cov {r['coverage_pct']:5.1f} % "
                     f"mean {r.get('mean_deviation_mm', np.nan):.2f} max {r.get('max_deviation_mm', np.nan):.2f} "
-                    f"step std {r.get('step_length_std_mm', np.nan):.2f} lag {r.get('lag_mm', np.nan):+.2f} mm "
+                    f"step std {r.get('step_length_std_mm', np.nan):.2f} (true {r.get('true_step_std_mm', np.nan):.2f}, "
+                    f"error {r.get('step_error_std_mm', np.nan):.2f}) lag {r.get('lag_mm', np.nan):+.2f} mm "
                     f"({r['points']}/{r['contact_frames']} points)",
                     flush=True,
                 )
@@ -167,6 +178,7 @@ def summarize(rows: list[dict]) -> dict:
         "min_coverage_pct": {m: worst(m, "coverage_pct", np.nanmin) for m in METHODS},
         "max_mean_deviation_mm": {m: worst(m, "mean_deviation_mm", np.nanmax) for m in METHODS},
         "max_step_length_std_mm": {m: worst(m, "step_length_std_mm", np.nanmax) for m in METHODS},
+        "max_step_error_std_mm": {m: worst(m, "step_error_std_mm", np.nanmax) for m in METHODS},
         "max_abs_lag_mm": {
             m: float(np.nanmax(np.abs([r.get("lag_mm", np.nan) for r in rows if r["method"] == m])))
             for m in METHODS
