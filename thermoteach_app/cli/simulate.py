@@ -115,11 +115,24 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "the simulator's true rig, so that fusion runs on an estimated calibration as on a real cell",
     )
     p.add_argument(
+        "--scale-calibration",
+        action="store_true",
+        help="with --calibration: scale its intrinsics when it was made at another image resolution "
+        "(same lenses), and say so",
+    )
+    p.add_argument(
         "--calibration-session",
         action="store_true",
         help="write a simulated calibration session (chessboard views and robot touch points) instead of a stroke",
     )
-    p.add_argument("--views", type=int, default=20, help="views of a calibration session (default: 20)")
+    p.add_argument("--views", type=int, default=30, help="views of a calibration session (default: 30)")
+    p.add_argument(
+        "--poses",
+        choices=["guided", "random"],
+        default="guided",
+        help="calibration session: board poses that follow the coverage hints as in the app's wizard "
+        "(default), or random poses seen by all three sensors (they miss the RGB image's corners)",
+    )
     p.add_argument(
         "--overwrite", action="store_true", help="replace the recording (or calibration session) in --out"
     )
@@ -156,14 +169,29 @@ def run(args: argparse.Namespace) -> int:
     sensor: Sensor = cell
     if args.calibration is not None:
         from thermoteach_app.core.calibration.calibration_file import load_rig
+        from thermoteach_app.core.calibration.resolution import scale_rig, size_ratio_hint
         from thermoteach_app.core.sensors.calibrated import CalibratedSensor
 
         rig = load_rig(args.calibration)  # a bad file raises an error naming it
+        if args.scale_calibration:
+            own = cell.rig
+            sizes = {
+                n: (getattr(own, n).width, getattr(own, n).height)
+                for n in ("depth_camera", "rgb_camera", "thermal_camera")
+            }
+            try:
+                rig, notes = scale_rig(rig, sizes)
+            except ValueError as exc:
+                cell.close()
+                raise SimulateError(f"--scale-calibration: {exc}") from None
+            for note in notes:
+                print(f"calibration {args.calibration}: {note}")
         try:
             sensor = CalibratedSensor(cell, rig, calibration_source=str(args.calibration))
         except ValueError as exc:
+            hint = size_ratio_hint(rig, cell.rig)
             cell.close()
-            raise SimulateError(str(exc)) from None
+            raise SimulateError(f"{exc}; {hint}" if hint else str(exc)) from None
     bar = terminal_bar(cell.n_frames, "simulating")
     try:
         record(
@@ -188,6 +216,6 @@ def _calibration_session(args: argparse.Namespace) -> int:
     if args.views < MIN_VIEWS:
         raise SimulateError(f"--views must be at least {MIN_VIEWS}, got {args.views}")
     out = session_out(args)
-    write_simulated_session(out, n_views=args.views, seed=args.seed)
-    print(f"wrote a simulated calibration session with {args.views} views to {out}")
+    write_simulated_session(out, n_views=args.views, seed=args.seed, poses=args.poses)
+    print(f"wrote a simulated calibration session with {args.views} {args.poses} views to {out}")
     return 0

@@ -164,8 +164,14 @@ def refine_pair(
     camera: CameraModel,
     T_ref_cam: Transform,  # noqa: N803
     fix_k3: bool = False,
+    corners_cam_only: Mapping[str, NDArray[np.float64]] | None = None,
 ) -> RefinedPair:
     """Bundle adjustment of ``camera``'s intrinsics, ``T_ref_cam`` and the board poses; ``camera_ref`` fixed.
+
+    ``corners_cam_only`` (view id -> (N, 2) px) are views the reference camera did not see
+    (the board in a corner of a wider camera's image): each adds a free board pose in the
+    camera's frame, so that they keep constraining the distortion where the shared views
+    cannot reach. They do not enter ``rms_cam_px`` or ``T_ref_board``.
 
     Why: intrinsics from a camera's own views leave its principal point uncertain by 1 to 3 px
     (320 x 256 thermal, 20 to 30 views, 0.05 px corners), which stereo calibration with fixed
@@ -184,6 +190,10 @@ def refine_pair(
     poses0 = [solve_board_pose(corners_ref[v], board, camera_ref) for v in ids]
     t_cam_ref0 = T_ref_cam.inverse()
     nv = len(ids)
+    only = [v for v in (corners_cam_only or {}) if v not in ids]
+    assert corners_cam_only is not None or not only
+    obs_only = np.stack([np.asarray(corners_cam_only[v], float) for v in only]) if only else None
+    poses_only = [solve_board_pose(corners_cam_only[v], board, camera) for v in only] if only else []
     x0 = np.concatenate(
         [
             [camera.fx, camera.fy, camera.cx, camera.cy],
@@ -191,7 +201,10 @@ def refine_pair(
             Rotation.from_matrix(t_cam_ref0.rotation).as_rotvec(),
             t_cam_ref0.translation,
             np.concatenate(
-                [np.r_[Rotation.from_matrix(p.rotation).as_rotvec(), p.translation] for p in poses0]
+                [
+                    np.r_[Rotation.from_matrix(p.rotation).as_rotvec(), p.translation]
+                    for p in poses0 + poses_only
+                ]
             ),
         ]
     )
@@ -199,19 +212,23 @@ def refine_pair(
 
     def unpack(x: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray]:
         k = np.array([[x[0], 0.0, x[2]], [0.0, x[1], x[3]], [0.0, 0.0, 1.0]])
-        pv = x[15:].reshape(nv, 6)
+        pv = x[15:].reshape(nv + len(only), 6)
         return k, x[4:9], x[9:12], x[12:15], pv
 
     def resid(x: NDArray) -> NDArray:
         k, d, rc, tc, pv = unpack(x)
         if fix_k3:
             d = np.r_[d[:4], camera.dist_array[4]]
+        pv, po = pv[:nv], pv[nv:]
         r_ref = _project_many(obj, pv[:, :3], pv[:, 3:], k_ref, d_ref) - obs_ref
         rcm = Rotation.from_rotvec(rc)
         rv = (rcm * Rotation.from_rotvec(pv[:, :3])).as_rotvec()
         tv = rcm.apply(pv[:, 3:]) + tc
         r_cam = _project_many(obj, rv, tv, k, d) - obs_cam
-        return np.concatenate([r_ref.ravel(), r_cam.ravel()])
+        parts = [r_ref.ravel(), r_cam.ravel()]
+        if obs_only is not None:
+            parts.append((_project_many(obj, po[:, :3], po[:, 3:], k, d) - obs_only).ravel())
+        return np.concatenate(parts)
 
     sol = least_squares(resid, x0, method="lm", x_scale="jac")
     k, d, rc, tc, pv = unpack(sol.x)
@@ -220,10 +237,11 @@ def refine_pair(
     r = resid(sol.x)
     n_ref = nv * obj.shape[0] * 2
     rms_ref = float(np.sqrt(np.mean(r[:n_ref].reshape(-1, 2) ** 2) * 2))
-    rms_cam = float(np.sqrt(np.mean(r[n_ref:].reshape(-1, 2) ** 2) * 2))
+    rms_cam = float(np.sqrt(np.mean(r[n_ref : 2 * n_ref].reshape(-1, 2) ** 2) * 2))
     cam = CameraModel(camera.width, camera.height, k[0, 0], k[1, 1], k[0, 2], k[1, 2], tuple(d), camera.name)
     t_cam_ref = Transform.from_rotvec(rc, tc, camera_ref.name, camera.name)
     boards = {
-        v: Transform.from_rotvec(p[:3], p[3:], "board", camera_ref.name) for v, p in zip(ids, pv, strict=True)
+        v: Transform.from_rotvec(p[:3], p[3:], "board", camera_ref.name)
+        for v, p in zip(ids, pv[:nv], strict=True)
     }
     return RefinedPair(cam, t_cam_ref.inverse(), rms_ref, rms_cam, boards)

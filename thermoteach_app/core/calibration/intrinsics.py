@@ -98,6 +98,9 @@ class IntrinsicsResult:
         View id -> board pose ``T_<camera>_board`` of the kept views.
     coverage:
         Coverage of the kept views and the hint for the next one.
+    corners:
+        View id -> (N, 2) corners px of the kept views (for
+        :func:`~thermoteach_app.core.calibration.uncertainty.model_error_map`).
     """
 
     camera: CameraModel
@@ -107,6 +110,7 @@ class IntrinsicsResult:
     rejected: dict[str, str]
     poses: dict[str, Transform] = field(default_factory=dict)
     coverage: Coverage | None = None
+    corners: dict[str, NDArray[np.float64]] = field(default_factory=dict)
 
 
 _CELL_NAMES = [
@@ -244,4 +248,5 @@ def calibrate_intrinsics(
         [np.asarray(corners[v]) for v in kept], list(poses.values()), image_size, cfg.tilt_target_deg
     )
     rms_mm = float(rms) * cfg.working_distance_m / float(np.sqrt(K[0, 0] * K[1, 1])) * 1000.0
-    return IntrinsicsResult(cam, float(rms), rms_mm, per_view, rejected, poses, cov)
+    kept_corners = {v: np.asarray(corners[v], np.float64) for v in kept}
+    return IntrinsicsResult(cam, float(rms), rms_mm, per_view, rejected, poses, cov, kept_corners)

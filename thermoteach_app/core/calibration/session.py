@@ -144,6 +144,12 @@ class CalibrationSession:
         self._detections.pop(view_id, None)
         self.touch_points = [t for t in self.touch_points if t.view_id != view_id]
 
+    def cache_detections(self, view_id: str, detections: ViewDetections) -> None:
+        """Use detections made already (a live frame's) for view ``view_id`` instead of detecting again."""
+        if view_id not in self.views:
+            raise KeyError(f"no view {view_id!r} in the session")
+        self._detections[view_id] = detections
+
     def detections(self, view_id: str) -> ViewDetections:
         """Detections of one view (computed once, then cached)."""
         if view_id not in self._detections:
@@ -197,6 +203,7 @@ class CalibrationSession:
                 intr.camera,
                 ext.T_ref_cam,
                 self.intrinsics_cfg.fix_k3,
+                {v: c for v, c in kept.items() if v not in corners[SENSOR]},
             )
         if RGB in res.refined and THERMAL in res.refined:
             res.rgb_thermal_rms_px = self._rgb_thermal_rms(corners, res)

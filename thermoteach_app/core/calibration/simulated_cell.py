@@ -1,0 +1,140 @@
+"""The simulated calibration cell: a movable board, the three sensors, a UR for touch points.
+
+The technician moves the board by keys or to the suggested pose; the simulated sensors render
+it; the simulated UR's TCP is jogged onto board corners.
+
+Frames: the board pose is ``T_sensor_board`` (the 3D sensor's frame); moves are given in the
+frame of the camera that guides the step (``"rgb"`` or ``"thermal"``): translations in metres
+along its x (right), y (down), z (forward), rotations in degrees about its axes. The TCP is in
+the robot base frame (metres).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from thermoteach_app.core.calibration.board import ChessboardModel
+from thermoteach_app.core.calibration.coverage import PoseSuggestion
+from thermoteach_app.core.calibration.guided import board_rotation, pose_for_suggestion
+from thermoteach_app.core.calibration.wizard import LiveFrame
+from thermoteach_app.core.frames import RGB, THERMAL, Rig
+from thermoteach_app.core.geometry import Transform
+
+
+class SimulatedCalibrationCell:
+    """A board in front of the simulated sensors and a simulated UR (touch points).
+
+    Parameters
+    ----------
+    rig:
+        The true rig the images are rendered with (:func:`default_rig`, scaled for speed).
+    board:
+        The board.
+    seed:
+        Seed of the sensor noise and of the touch noise.
+    heated:
+        False renders a cold board (no thermal contrast): the heating check says no-go.
+    touch_noise_m:
+        Standard deviation of the TCP's placement on a corner (m). Default 0.1 mm.
+    """
+
+    def __init__(
+        self,
+        rig: Rig,
+        board: ChessboardModel,
+        seed: int = 0,
+        heated: bool = True,
+        touch_noise_m: float = 0.0001,
+    ) -> None:
+        from thermoteach_app.core.sensors.simulated.chessboard import BoardAppearance
+
+        self.rig = rig
+        self.board = board
+        self.rng = np.random.default_rng(seed)
+        self.touch_noise_m = touch_noise_m
+        self.look = BoardAppearance()
+        self.heated = heated
+        self.T_sensor_board = self._facing(THERMAL, 1.0)
+        self.tcp_base_m = self.rig.T_base_sensor.apply(np.array([[0.0, 0.2, 0.8]]))[0]
+
+    @property
+    def heated(self) -> bool:
+        return self._heated
+
+    @heated.setter
+    def heated(self, on: bool) -> None:
+        from dataclasses import replace
+
+        self._heated = bool(on)
+        room = self.look.room_c
+        self._look = (
+            self.look if on else replace(self.look, plastic_min_c=room + 0.2, plastic_max_c=room + 0.4)
+        )
+
+    def _cam(self, name: str) -> tuple:
+        if name == RGB:
+            return self.rig.rgb_camera, self.rig.T_sensor_rgb
+        return self.rig.thermal_camera, self.rig.T_sensor_thermal
+
+    def _facing(self, camera: str, distance_m: float) -> Transform:
+        cam, t_sc = self._cam(camera)
+        r = board_rotation(0.0, 0.0)
+        t = np.array([0.0, 0.0, distance_m]) - r @ self.board.center_m
+        return Transform((t_sc @ Transform.from_rt(r, t, "board", cam.name)).matrix, "board", "sensor")
+
+    def move(self, camera: str, translation_m=(0.0, 0.0, 0.0), rotation_deg=(0.0, 0.0, 0.0)) -> None:
+        """Move the board by a translation (m) and a rotation about its centre (degrees), in ``camera``'s frame."""
+        cam, t_sc = self._cam(camera)
+        t_cb = t_sc.inverse() @ self.T_sensor_board
+        centre = t_cb.apply(self.board.center_m[None])[0]
+        rot = Rotation.from_rotvec(np.radians(rotation_deg)).as_matrix()
+        r_new = rot @ t_cb.rotation
+        c_new = centre + np.asarray(translation_m, float)
+        t_new = Transform.from_rt(r_new, c_new - r_new @ self.board.center_m, "board", cam.name)
+        self.T_sensor_board = Transform((t_sc @ t_new).matrix, "board", "sensor")
+
+    def go_to(self, suggestion: PoseSuggestion, camera: str, all_three: bool) -> bool:
+        """Put the board where ``suggestion`` asks in ``camera``'s image; False if no pose fits the images."""
+        cam, t_sc = self._cam(camera)
+        must = [(cam, t_sc.inverse())]
+        if all_three:
+            must = [
+                (self.rig.rgb_camera, self.rig.T_rgb_sensor),
+                (self.rig.thermal_camera, self.rig.T_thermal_sensor),
+                (self.rig.depth_camera, Transform.identity("sensor", "sensor")),
+            ]
+        pose = pose_for_suggestion(suggestion, cam, t_sc, self.board, must)
+        if pose is None:
+            return False
+        self.T_sensor_board = pose
+        return True
+
+    def render(self, T_sensor_board: Transform | None = None) -> LiveFrame:  # noqa: N803
+        """The three sensors' images of the board at ``T_sensor_board`` (default: where it is)."""
+        from thermoteach_app.core.sensors.simulated.chessboard import render_view
+
+        v = render_view(self.rig, self.board, T_sensor_board or self.T_sensor_board, self.rng, self._look)
+        return LiveFrame(v.rgb, v.thermal_c, v.intensity, v.depth_m)
+
+    # -- the simulated UR -------------------------------------------------------------------
+    def corner_base_m(self, corner: int, T_sensor_board: Transform | None = None) -> NDArray[np.float64]:  # noqa: N803
+        """True position of board corner ``corner`` in the base frame (m)."""
+        pose = T_sensor_board or self.T_sensor_board
+        return self.rig.T_base_sensor.apply(pose.apply(self.board.object_points()[[corner]]))[0]
+
+    def jog(self, axis: int, step_m: float) -> None:
+        """Move the TCP along base axis ``axis`` (0 x, 1 y, 2 z) by ``step_m`` metres."""
+        self.tcp_base_m = self.tcp_base_m.copy()
+        self.tcp_base_m[axis] += step_m
+
+    def tcp_to_corner(self, corner: int, T_sensor_board: Transform | None = None) -> None:  # noqa: N803
+        """Jog the TCP onto a corner, as a technician would, within ``touch_noise_m``."""
+        self.tcp_base_m = self.corner_base_m(corner, T_sensor_board) + self.rng.normal(
+            0, self.touch_noise_m, 3
+        )
+
+    def read_tcp(self) -> tuple[float, float, float]:
+        """The TCP position the robot reports (base frame, m)."""
+        return tuple(float(x) for x in self.tcp_base_m)  # type: ignore[return-value]
