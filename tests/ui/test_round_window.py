@@ -65,7 +65,10 @@ def test_status_strip_shows_source_robot_and_missing_calibration(qtbot, make_win
     assert str(tmp_path / "s") in strip.session_field.toolTip()
     page = window.calibrate_page
     assert page.file_label.text() == "none: the simulated cell uses its exact rig"
-    assert "issue 11" in page.findChildren(type(page.file_label), "pageNote")[0].text()
+    # the page points to the guided calibration (issue 11) that its second tab holds
+    notes = [n.text() for n in page.findChildren(type(page.file_label), "pageNote")]
+    assert any("<b>Guided calibration</b> tab" in n for n in notes)
+    assert page.tabs.tabText(1) == "Guided calibration"
 
 
 def test_calibration_file_date_and_rms_are_read_from_the_file(make_window, tmp_path):

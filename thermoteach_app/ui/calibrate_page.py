@@ -1,30 +1,47 @@
-"""The Calibrate step: what calibration the cell uses now (the guided wizard is issue 11).
+"""The Calibrate step: what calibration the cell uses now, and the guided calibration wizard.
 
-A view over :class:`~thermoteach_app.core.cell_status.CellStatus`: the calibration file, its
-date and age, the RMS of each camera, its other figures, or "none" with what stands in.
+The "Current calibration" tab is a view over :class:`~thermoteach_app.core.cell_status.CellStatus`:
+the calibration file, its date and age, the RMS of each camera, its other figures, or "none"
+with what stands in. The "Guided calibration" tab holds the wizard
+(:mod:`thermoteach_app.ui.calibration_wizard`) on the simulated cell; a saved result becomes
+the current calibration.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from PySide6.QtCore import Qt
-from PySide6.QtWidgets import QFormLayout, QFrame, QLabel, QVBoxLayout, QWidget
+from PySide6.QtWidgets import QFormLayout, QFrame, QLabel, QPushButton, QTabWidget, QVBoxLayout, QWidget
 
 from thermoteach_app.core.cell_status import CellStatus
 from thermoteach_app.ui.binding import bind
 
 WIZARD_NOTE = (
-    "The guided calibration with the copper-plastic chessboard comes here (issue 11). "
-    "Until then, calibrate with <code>thermoteach calibrate</code> and start the app with "
-    "<code>--calibration FILE</code> or a device configuration that names the file."
+    "Calibrate step by step in the <b>Guided calibration</b> tab (on the simulated cell), or with "
+    "<code>thermoteach calibrate</code>, and start the app with <code>--calibration FILE</code> or a "
+    "device configuration that names the file."
 )
+GUIDED_NOTE = (
+    "The guided calibration with the copper-plastic chessboard: heating check, RGB and thermal "
+    "intrinsics, extrinsics to the 3D sensor, robot registration and results. It runs on the "
+    "simulated cell (move the board with the keys or to the suggested pose). The session is saved "
+    "as you go; starting again resumes it."
+)
+#: Folder of the guided calibration session under the sessions root.
+CALIBRATION_SESSION = "calibration-session"
 
 
 class CalibratePage(QWidget):
     """The loaded calibration's file, date, age and errors, or "none"."""
 
-    def __init__(self, status: CellStatus, parent: QWidget | None = None) -> None:
+    def __init__(
+        self, status: CellStatus, parent: QWidget | None = None, wizard_folder: Path | None = None
+    ) -> None:
         super().__init__(parent)
         self.status = status
+        self.wizard_folder = wizard_folder
+        self.wizard_widget = None
         title = QLabel("Calibration")
         title.setObjectName("pageTitle")
         self.warning_label = QLabel("")
@@ -56,13 +73,30 @@ class CalibratePage(QWidget):
         note = QLabel(WIZARD_NOTE)
         note.setObjectName("pageNote")
         note.setWordWrap(True)
-        layout = QVBoxLayout(self)
+        current = QWidget()
+        layout = QVBoxLayout(current)
         layout.setContentsMargins(24, 16, 24, 16)
         layout.addWidget(title)
         layout.addWidget(self.warning_label)
         layout.addWidget(box)
         layout.addWidget(note)
         layout.addStretch(1)
+        self.guided = QWidget()
+        self.guided_layout = QVBoxLayout(self.guided)
+        guided_note = QLabel(GUIDED_NOTE)
+        guided_note.setObjectName("pageNote")
+        guided_note.setWordWrap(True)
+        self.start_button = QPushButton("Start or resume the guided calibration (simulated cell)")
+        self.start_button.clicked.connect(self.start_wizard)
+        self.guided_layout.addWidget(guided_note)
+        self.guided_layout.addWidget(self.start_button)
+        self.guided_layout.addStretch(1)
+        self.tabs = QTabWidget()
+        self.tabs.addTab(current, "Current calibration")
+        self.tabs.addTab(self.guided, "Guided calibration")
+        outer = QVBoxLayout(self)
+        outer.setContentsMargins(0, 0, 0, 0)
+        outer.addWidget(self.tabs)
         bind(self, status.changed, self.refresh)
         self.refresh()
 
@@ -87,3 +121,26 @@ class CalibratePage(QWidget):
         self.quality_label.setText(
             ", ".join(f"{k} {v:.3g}" for k, v in cal.quality.items()) if cal.quality else "–"
         )
+
+    def session_folder(self) -> Path:
+        """Where the guided calibration's session is saved (and resumed from)."""
+        if self.wizard_folder is not None:
+            return self.wizard_folder
+        from thermoteach_app.ui import settings as app_settings
+
+        root = self.status.sessions_root or app_settings.default_sessions_root()
+        return Path(root) / CALIBRATION_SESSION
+
+    def start_wizard(self):
+        """Open the wizard on the simulated cell (resuming a saved session); returns the widget."""
+        if self.wizard_widget is not None:
+            return self.wizard_widget
+        from thermoteach_app.ui.calibration_wizard import CalibrationWizardWidget, simulated_wizard
+
+        wizard, cell = simulated_wizard(self.session_folder())
+        self.wizard_widget = CalibrationWizardWidget(wizard, cell, self.status)
+        self.start_button.hide()
+        self.guided_layout.insertWidget(1, self.wizard_widget, 1)
+        self.tabs.setCurrentWidget(self.guided)
+        self.wizard_widget.setFocus()
+        return self.wizard_widget

@@ -15,6 +15,8 @@ def guided():
     return session, res, rig, log
 
 
+@pytest.mark.slow
+@pytest.mark.timeout(900)  # renders and detects 22 views
 def test_guided_session_follows_hints_and_meets_the_targets(guided):
     session, res, rig, log = guided
     assert set(log.hints) == {"rgb", "thermal", "extrinsics"}

@@ -254,13 +254,19 @@ def _tilt_phrase(lr: float, ud: float) -> str:
     return ", ".join(parts) if parts else "facing the camera"
 
 
+#: Suggested tilts overshoot the target by this factor: the tilt measured with a nominal camera
+#: (no distortion) comes out a few degrees short, and a hand does not hit the angle exactly.
+TILT_OVERSHOOT = 1.25
+
+
 def _wanted_tilt(state: CoverageState, target: float) -> tuple[float, float]:
     """The tilt the bars need most: the side of the axis reached least; alternating the axes."""
+    ask = TILT_OVERSHOOT * target
     needs = [
-        (max(0.0, target + state.tilt_lr_deg[0]), (-target, 0.0)),
-        (max(0.0, target - state.tilt_lr_deg[1]), (target, 0.0)),
-        (max(0.0, target + state.tilt_ud_deg[0]), (0.0, -target)),
-        (max(0.0, target - state.tilt_ud_deg[1]), (0.0, target)),
+        (max(0.0, target + state.tilt_lr_deg[0]), (-ask, 0.0)),
+        (max(0.0, target - state.tilt_lr_deg[1]), (ask, 0.0)),
+        (max(0.0, target + state.tilt_ud_deg[0]), (0.0, -ask)),
+        (max(0.0, target - state.tilt_ud_deg[1]), (0.0, ask)),
     ]
     need, tilt = max(needs, key=lambda x: x[0])
     if need > 0:

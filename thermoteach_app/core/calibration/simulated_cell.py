@@ -105,7 +105,17 @@ class SimulatedCalibrationCell:
                 (self.rig.thermal_camera, self.rig.T_thermal_sensor),
                 (self.rig.depth_camera, Transform.identity("sensor", "sensor")),
             ]
-        pose = pose_for_suggestion(suggestion, cam, t_sc, self.board, must)
+        # A hand misses by a couple of degrees and per cent (and a repeated suggestion gives a new view).
+        r = self.rng
+        s = suggestion
+        aimed = PoseSuggestion(
+            (s.centre_px[0] + r.normal(0, 0.01 * cam.width), s.centre_px[1] + r.normal(0, 0.01 * cam.height)),
+            s.tilt_lr_deg + r.normal(0, 2.0),
+            s.tilt_ud_deg + r.normal(0, 2.0),
+            s.distance_m * (1 + r.normal(0, 0.02)),
+            s.text,
+        )
+        pose = pose_for_suggestion(aimed, cam, t_sc, self.board, must, r.uniform(-8, 8))
         if pose is None:
             return False
         self.T_sensor_board = pose

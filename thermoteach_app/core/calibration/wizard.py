@@ -112,6 +112,7 @@ class LiveAssessment:
     board3d: Board3D | None
     contrast_k: float
     verdict: Verdict = field(default_factory=lambda: Verdict(OK))
+    step: str = ""
 
 
 @dataclass(frozen=True)
@@ -248,26 +249,45 @@ class CalibrationWizard:
         return w
 
     # -- live frames ------------------------------------------------------------------------
-    def analyse(self, frame: LiveFrame) -> LiveAssessment:
-        """Detect the board in every image of ``frame`` (pure; safe on a worker thread)."""
+    def analyse(self, frame: LiveFrame, step: str | None = None) -> LiveAssessment:
+        """Detect the board in the images ``step`` needs (pure; safe on a worker thread).
+
+        The board and thermal steps look at the thermal image, the RGB step at the RGB image;
+        the extrinsics step at all three (the RGB and 3D sensor only once the thermal camera
+        found the board: a failed detection is the slow case).
+        """
+        step = step or self.step
         b, cfg = self.session.board, self.session.detection
-        rgb = detect_rgb(frame.rgb, b, cfg) if frame.rgb is not None else None
-        th = detect_thermal(frame.thermal_c, b, cfg) if frame.thermal_c is not None else None
-        b3 = None
-        if self.step == EXTRINSICS and frame.intensity is not None and frame.depth_m is not None:
+        rgb = th = b3 = None
+        if frame.thermal_c is not None and step in (BOARD, THERMAL_STEP, EXTRINSICS):
+            th = detect_thermal(frame.thermal_c, b, cfg)
+        if frame.rgb is not None and (
+            step == RGB_STEP or (step == EXTRINSICS and th is not None and th.found)
+        ):
+            rgb = detect_rgb(frame.rgb, b, cfg)
+        if (
+            step == EXTRINSICS
+            and rgb is not None
+            and rgb.found
+            and frame.intensity is not None
+            and frame.depth_m is not None
+        ):
             b3 = detect_board_3d(frame.intensity, frame.depth_m, self.session.depth_camera, b, cfg)
-        contrast = (
-            board_contrast_k(frame.thermal_c, th.corners if th else None, b)
-            if frame.thermal_c is not None
-            else 0.0
-        )
-        return LiveAssessment(frame, rgb, th, b3, contrast)
+        contrast = 0.0
+        if frame.thermal_c is not None:
+            contrast = board_contrast_k(frame.thermal_c, th.corners if th is not None else None, b)
+        return LiveAssessment(frame, rgb, th, b3, contrast, step=step)
 
     def _step_detection(self, a: LiveAssessment) -> Detection | None:
         return a.rgb if CAPTURE.get(self.step) == RGB else a.thermal
 
     def apply_live(self, a: LiveAssessment) -> LiveAssessment:
-        """Take ``a`` as the live frame: judge it for the current step, track steadiness, emit."""
+        """Take ``a`` as the live frame: judge it for the current step, track steadiness, emit.
+
+        A frame analysed for another step (the technician moved on meanwhile) is dropped.
+        """
+        if a.step and a.step != self.step:
+            return a
         if self.step in CAPTURE:
             det = self._step_detection(a)
             prev = self._previous.get(self.step)

@@ -1,0 +1,204 @@
+"""The guided calibration wizard driven end to end on the simulated cell (offscreen Qt).
+
+A technician's session: the heating check (no-go on a cold board, go once heated), views taken
+at the suggested poses in the RGB, thermal and extrinsics steps, a refused view with its reason,
+a view deleted, the wizard closed and resumed, touch points with the simulated UR, the results
+computed and saved; the saved YAML is checked against the simulator's true rig.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from thermoteach_app.core.calibration.coverage import CoverageConfig
+from thermoteach_app.core.calibration.wizard import (
+    BOARD,
+    EXTRINSICS,
+    RESULTS,
+    RGB_STEP,
+    ROBOT,
+    THERMAL_STEP,
+    WizardConfig,
+)
+
+#: Smaller targets than the wizard's defaults, to keep the test short; the figures still meet issue 11's.
+CFG = WizardConfig(
+    coverage=CoverageConfig(grid=(4, 3), min_views=7, tilt_target_deg=22.0, distance_span_m=0.15),
+    extrinsics_views=4,
+    min_touch_points=8,
+)
+TIMEOUT_MS = 120_000
+
+
+@pytest.fixture
+def frames(qtbot):
+    """Counts live frames applied by the wizard under test."""
+    return {"n": 0}
+
+
+def _make(qtbot, folder, frames, heated=True):
+    from thermoteach_app.core.cell_status import CellStatus
+    from thermoteach_app.ui.calibration_wizard import CalibrationWizardWidget, simulated_wizard
+
+    wizard, cell = simulated_wizard(folder, scale=0.4, seed=5, heated=heated, cfg=CFG)
+    status = CellStatus()
+    w = CalibrationWizardWidget(wizard, cell, status)
+    wizard.live_changed.connect(lambda: frames.__setitem__("n", frames["n"] + 1))
+    qtbot.addWidget(w)
+    w.resize(1400, 800)
+    w.show()
+    qtbot.waitExposed(w)
+    return w, wizard, cell, status
+
+
+def _settle(qtbot, frames, n=2):
+    """Wait for ``n`` live frames rendered after now (the board has stopped moving)."""
+    start = frames["n"]
+    qtbot.waitUntil(lambda: frames["n"] >= start + n, timeout=TIMEOUT_MS)
+
+
+def _fill_step(qtbot, w, wizard, frames, max_views=16):
+    for _ in range(max_views):
+        if wizard.coverage().complete:
+            return
+        assert w.go_to_suggestion()
+        _settle(qtbot, frames)
+        if wizard.live.verdict.accepted:
+            w.capture()
+    assert wizard.coverage().complete, wizard.coverage().missing
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(1500)  # 40 to 60 views rendered and detected: minutes on 2 shared cores
+def test_wizard_end_to_end_on_the_simulated_cell(qtbot, tmp_path, frames):
+    from thermoteach_app.core.calibration.calibration_file import load_rig, read_calibration
+    from thermoteach_app.core.calibration.evaluate import rig_error
+
+    folder = tmp_path / "calib"
+    w, wizard, cell, status = _make(qtbot, folder, frames, heated=False)
+    # heating check: a cold board is a no-go, Next disabled with the reason
+    _settle(qtbot, frames, 1)
+    assert wizard.step == BOARD and not w.next_button.isEnabled()
+    assert "heating check" in w.blocker_label.text() and "NO-GO" in w.board_page.contrast_label.text()
+    cell.heated = True
+    _settle(qtbot, frames)
+    assert "GO" in w.board_page.contrast_label.text() and w.next_button.isEnabled()
+    w.next_button.click()
+    assert wizard.step == RGB_STEP
+
+    # RGB: Next waits for coverage; a repeated pose is refused as too similar
+    assert not w.next_button.isEnabled() and "coverage" in w.blocker_label.text()
+    assert w.go_to_suggestion()
+    _settle(qtbot, frames)
+    w.capture()
+    assert len(wizard.views_of(RGB_STEP)) == 1
+    _settle(qtbot, frames)
+    page = w.capture_pages[RGB_STEP]
+    assert wizard.live.verdict.code == "too_similar"
+    assert "too similar" in page.verdict_label.text() and not page.capture_button.isEnabled()
+    _fill_step(qtbot, w, wizard, frames)
+    n_rgb = len(wizard.views_of(RGB_STEP))
+    # delete a view: its coverage goes, the file goes, the list follows
+    counts = wizard.coverage().counts.sum()
+    page.view_list.setCurrentRow(0)
+    vid = page.view_list.currentItem().text().split()[0]
+    w.capture_pages[RGB_STEP].delete_button.click()
+    assert len(wizard.views_of(RGB_STEP)) == n_rgb - 1 and vid not in wizard.session.views
+    assert wizard.coverage().counts.sum() < counts and not (folder / f"{vid}.npz").exists()
+    assert page.view_list.count() == n_rgb - 1
+    _fill_step(qtbot, w, wizard, frames)
+    qtbot.waitUntil(lambda: len(page.errors) == len(wizard.views_of(RGB_STEP)), timeout=TIMEOUT_MS)
+    assert all(e < 0.5 for e in page.errors.values())
+    w.next_button.click()
+    assert wizard.step == THERMAL_STEP
+    _fill_step(qtbot, w, wizard, frames)
+
+    # the wizard closes (or crashes) and is resumed from its folder
+    w.close()
+    views_before = set(wizard.session.views)
+    w, wizard, cell, status = _make(qtbot, folder, frames)
+    assert wizard.step == THERMAL_STEP and set(wizard.session.views) == views_before
+    assert wizard.coverage().complete and w.next_button.isEnabled()
+    w.next_button.click()
+    assert wizard.step == EXTRINSICS
+    _fill_step(qtbot, w, wizard, frames)
+    w.next_button.click()
+    assert wizard.step == ROBOT and not w.next_button.isEnabled()
+
+    # touch points: jog the simulated UR onto four corners of two extrinsics views
+    rp = w.robot_page
+    b = wizard.board
+    for vid in wizard.views_of(EXTRINSICS)[:2]:
+        rp.view_combo.setCurrentText(vid)
+        for corner in (0, b.cols - 1, b.n_corners - b.cols, b.n_corners - 1):
+            rp.corner_spin.setValue(corner)
+            rp.to_corner_button.click()
+            rp.capture_button.click()
+    assert len(wizard.session.touch_points) == 8 and rp.table.rowCount() == 8
+    assert w.next_button.isEnabled()
+    w.next_button.click()
+    assert wizard.step == RESULTS
+    qtbot.waitUntil(lambda: wizard.result is not None or bool(wizard.result_error), timeout=TIMEOUT_MS)
+    assert not wizard.result_error
+    checks = {c.name: c for c in wizard.checks()}
+    assert checks["robot residual"].ok and checks["rgb RMS"].ok and checks["thermal RMS"].ok
+    assert w.results_page.table.rowCount() == len(checks)
+
+    out = w.save_calibration()
+    assert out is not None and out.is_file()
+    assert status.calibration.file == out
+    assert json.loads((folder / "wizard.json").read_text())["saved_to"] == str(out)
+    rec = read_calibration(out)
+    assert "T_base_sensor" in rec.transforms and rec.board == wizard.board
+    err = rig_error(cell.rig, load_rig(out))
+    for name in ("rgb", "thermal"):
+        assert err.field[name].max_px <= 0.5, (name, err.field[name])
+        assert err.translation_mm[name] <= 1.0 and err.rotation_deg[name] <= 0.1
+    assert err.robot_mm <= 0.5
+    w.close()
+
+
+def test_expert_override_and_refusals_without_a_live_source(qtbot, tmp_path):
+    from thermoteach_app.core.calibration.board import ChessboardModel
+    from thermoteach_app.core.calibration.coverage import nominal_camera
+    from thermoteach_app.core.calibration.wizard import CalibrationWizard
+    from thermoteach_app.core.sensors.simulated.rig import default_rig
+    from thermoteach_app.ui.calibration_wizard import CalibrationWizardWidget
+
+    rig = default_rig(depth_scale=0.2, rgb_scale=0.2)
+    nominal = {"rgb": nominal_camera(256, 205, 42, "rgb"), "thermal": nominal_camera(320, 256, 24, "thermal")}
+    wizard = CalibrationWizard(tmp_path / "s", ChessboardModel(), rig.depth_camera, nominal, CFG)
+    w = CalibrationWizardWidget(wizard)
+    qtbot.addWidget(w)
+    w.show()
+    assert not w.next_button.isEnabled() and "thermal frame" in w.blocker_label.text()
+    assert wizard.capture().code == "wrong_step"
+    w.override_check.setChecked(True)
+    assert w.next_button.isEnabled()
+    w.next_button.click()
+    assert wizard.step == RGB_STEP and wizard.capture().code == "no_frame"
+    with pytest.raises(ValueError, match="coverage"):
+        wizard.next()
+    w.close()
+    assert np.isfinite(CFG.max_rms_px)
+
+
+def test_calibrate_page_holds_the_wizard_in_its_guided_tab(qtbot, tmp_path):
+    from thermoteach_app.core.cell_status import CellStatus
+    from thermoteach_app.ui.calibrate_page import CALIBRATION_SESSION, CalibratePage
+
+    page = CalibratePage(CellStatus(sessions_root=tmp_path))
+    qtbot.addWidget(page)
+    page.show()
+    assert page.tabs.count() == 2 and page.wizard_widget is None
+    w = page.start_wizard()
+    assert page.start_wizard() is w and page.tabs.currentWidget() is page.guided
+    assert w.wizard.folder == tmp_path / CALIBRATION_SESSION
+    qtbot.waitUntil(lambda: w.wizard.live is not None, timeout=TIMEOUT_MS)
+    assert "GO" in w.board_page.contrast_label.text()
+    page.tabs.setCurrentIndex(0)  # hidden: the live loop stops
+    assert w._live_job is None and not w._timer.isActive()
+    w.close_workers()

@@ -1,0 +1,716 @@
+"""The guided calibration wizard: a view over :class:`~thermoteach_app.core.calibration.wizard.CalibrationWizard`.
+
+Steps on the left, the current step's page in the middle, Back / Next (with the reason Next is
+disabled, and an expert override) at the bottom. On the simulated cell the board is moved by
+keys (arrows, Page Up / Down, W A S D Q E) or to the suggested pose, and the UR is jogged onto
+corners. Detection, rendering and calibration run on worker threads (:class:`TaskWorker`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from PySide6.QtCore import QSize, Qt, QTimer
+from PySide6.QtGui import QIcon, QKeyEvent, QPixmap
+from PySide6.QtWidgets import (
+    QCheckBox,
+    QComboBox,
+    QDoubleSpinBox,
+    QFormLayout,
+    QGridLayout,
+    QHBoxLayout,
+    QLabel,
+    QLineEdit,
+    QListWidget,
+    QListWidgetItem,
+    QPushButton,
+    QSpinBox,
+    QStackedWidget,
+    QTableWidget,
+    QTableWidgetItem,
+    QVBoxLayout,
+    QWidget,
+)
+
+from thermoteach_app.core.calibration.wizard import (
+    BOARD,
+    CAPTURE,
+    EXTRINSICS,
+    RESULTS,
+    ROBOT,
+    STEPS,
+    TITLES,
+    CalibrationWizard,
+)
+from thermoteach_app.core.frames import RGB
+from thermoteach_app.ui.binding import bind
+from thermoteach_app.ui.calibration_wizard.views import (
+    CoverageBars,
+    CoverageMapWidget,
+    image_with_corners,
+    thermal_rgb,
+)
+from thermoteach_app.ui.image_widgets import ImageView
+from thermoteach_app.ui.workers import TaskWorker
+
+#: Live frame pacing (ms between the end of one analysis and the start of the next).
+LIVE_INTERVAL_MS = 60
+#: Board moves per key: metres and degrees.
+KEY_STEP_M, KEY_STEP_DEG = 0.02, 4.0
+KEY_MOVES: dict[int, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
+    Qt.Key.Key_Left: ((-KEY_STEP_M, 0, 0), (0, 0, 0)),
+    Qt.Key.Key_Right: ((KEY_STEP_M, 0, 0), (0, 0, 0)),
+    Qt.Key.Key_Up: ((0, -KEY_STEP_M, 0), (0, 0, 0)),
+    Qt.Key.Key_Down: ((0, KEY_STEP_M, 0), (0, 0, 0)),
+    Qt.Key.Key_PageUp: ((0, 0, -2 * KEY_STEP_M), (0, 0, 0)),
+    Qt.Key.Key_PageDown: ((0, 0, 2 * KEY_STEP_M), (0, 0, 0)),
+    Qt.Key.Key_W: ((0, 0, 0), (KEY_STEP_DEG, 0, 0)),
+    Qt.Key.Key_S: ((0, 0, 0), (-KEY_STEP_DEG, 0, 0)),
+    Qt.Key.Key_A: ((0, 0, 0), (0, -KEY_STEP_DEG, 0)),
+    Qt.Key.Key_D: ((0, 0, 0), (0, KEY_STEP_DEG, 0)),
+    Qt.Key.Key_Q: ((0, 0, 0), (0, 0, -KEY_STEP_DEG)),
+    Qt.Key.Key_E: ((0, 0, 0), (0, 0, KEY_STEP_DEG)),
+}
+KEY_HELP = "Simulated board: arrows move, Page Up/Down nearer/farther, W/S A/D tilt, Q/E roll."
+
+
+def _thumb(image, size: int = 72) -> QIcon:
+    return QIcon(QPixmap.fromImage(image).scaled(QSize(size, size), Qt.AspectRatioMode.KeepAspectRatio))
+
+
+class BoardPage(QWidget):
+    """The board's description and the heating check (live copper-plastic contrast, go / no-go)."""
+
+    def __init__(self, wizard: CalibrationWizard, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.wizard = wizard
+        b = wizard.board
+        self.size_label = QLabel(f"{b.cols} x {b.rows} inner corners ({b.cols + 1} x {b.rows + 1} squares)")
+        self.square_label = QLabel(
+            f"{1000 * b.square_m:.1f} mm squares, {1000 * b.border_m:.0f} mm plastic frame"
+        )
+        self.contrast_label = QLabel("waiting for the thermal camera")
+        self.contrast_label.setObjectName("heatingCheck")
+        self.thermal_view = ImageView()
+        form = QFormLayout()
+        form.addRow("Board", self.size_label)
+        form.addRow("Squares", self.square_label)
+        form.addRow("Heating check", self.contrast_label)
+        lay = QVBoxLayout(self)
+        lay.addLayout(form)
+        lay.addWidget(self.thermal_view, 1)
+
+    def refresh(self) -> None:
+        a = self.wizard.live
+        if a is None or a.frame.thermal_c is None:
+            return
+        corners = a.thermal.corners if a.thermal is not None else None
+        self.thermal_view.set_image(
+            image_with_corners(thermal_rgb(a.frame.thermal_c), corners, self.wizard.board.cols)
+        )
+        need = self.wizard.cfg.min_contrast_k
+        go = a.contrast_k >= need
+        where = "copper vs plastic squares" if corners is not None else "whole frame (board not found)"
+        self.contrast_label.setText(
+            f"{'GO' if go else 'NO-GO'}: {a.contrast_k:.1f} K ({where}), need {need:.0f} K"
+            + ("" if go else ": switch the heater on and wait")
+        )
+        self.contrast_label.setStyleSheet(f"color: {'#3c3' if go else '#e54'}; font-weight: bold")
+
+
+class CapturePage(QWidget):
+    """Live RGB and thermal images with corners, coverage map, bars, hint, capture and the view list."""
+
+    def __init__(self, wizard: CalibrationWizard, step: str, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.wizard = wizard
+        self.step = step
+        self.errors: dict[str, float] = {}
+        self.rgb_view, self.thermal_view = ImageView(), ImageView()
+        self.hint_label = QLabel()
+        self.hint_label.setObjectName("hint")
+        self.hint_label.setWordWrap(True)
+        self.verdict_label = QLabel()
+        self.verdict_label.setWordWrap(True)
+        self.capture_button = QPushButton("Capture")
+        self.auto_check = QCheckBox("Auto-capture when steady and new")
+        self.suggest_button = QPushButton("Go to the suggested pose")
+        self.map = CoverageMapWidget()
+        self.bars = CoverageBars()
+        self.view_list = QListWidget()
+        self.view_list.setIconSize(QSize(72, 72))
+        self.delete_button = QPushButton("Delete view")
+        images = QHBoxLayout()
+        images.addWidget(self.rgb_view, 1)
+        images.addWidget(self.thermal_view, 1)
+        left = QVBoxLayout()
+        left.addLayout(images, 1)
+        left.addWidget(self.hint_label)
+        left.addWidget(self.verdict_label)
+        buttons = QHBoxLayout()
+        for w in (self.capture_button, self.auto_check, self.suggest_button):
+            buttons.addWidget(w)
+        buttons.addStretch(1)
+        left.addLayout(buttons)
+        right = QVBoxLayout()
+        right.addWidget(QLabel(f"Coverage of the {CAPTURE[step]} image"))
+        right.addWidget(self.map, 1)
+        right.addWidget(self.bars)
+        right.addWidget(QLabel("Views (reprojection error)"))
+        right.addWidget(self.view_list, 2)
+        right.addWidget(self.delete_button)
+        lay = QHBoxLayout(self)
+        lay.addLayout(left, 3)
+        lay.addLayout(right, 1)
+
+    def refresh_live(self) -> None:
+        a = self.wizard.live
+        if a is None:
+            return
+        cols = self.wizard.board.cols
+        f = a.frame
+        if f.rgb is not None:
+            self.rgb_view.set_image(image_with_corners(f.rgb, a.rgb.corners if a.rgb else None, cols))
+        if f.thermal_c is not None:
+            corners = a.thermal.corners if a.thermal else None
+            self.thermal_view.set_image(image_with_corners(thermal_rgb(f.thermal_c), corners, cols))
+        v = a.verdict
+        self.verdict_label.setText("ready to capture" if v.accepted else f"refused: {v.reason}")
+        self.verdict_label.setStyleSheet(f"color: {'#3c3' if v.accepted else '#e90'}")
+        self.capture_button.setEnabled(v.accepted)
+
+    def refresh_views(self) -> None:
+        st = self.wizard.coverage(self.step)
+        cam = self.wizard.nominal[CAPTURE[self.step]]
+        self.map.set_state(st, (cam.width, cam.height))
+        self.bars.set_state(st)
+        self.hint_label.setText(f"Next: {st.hint}" if not st.complete else "Coverage reached: Next is open")
+        current = (
+            self.view_list.currentItem().data(Qt.ItemDataRole.UserRole)
+            if self.view_list.currentItem()
+            else None
+        )
+        self.view_list.clear()
+        for vid in self.wizard.views_of(self.step):
+            view = self.wizard.session.views[vid]
+            err = self.errors.get(vid)
+            text = f"{vid}   {err:.3f} px" if err is not None else f"{vid}   –"
+            img = view.rgb if CAPTURE[self.step] == RGB else thermal_rgb(view.thermal_c)
+            item = QListWidgetItem(_thumb(image_with_corners(img, None, 1)), text)
+            item.setData(Qt.ItemDataRole.UserRole, vid)
+            self.view_list.addItem(item)
+            if vid == current:
+                self.view_list.setCurrentItem(item)
+        self.delete_button.setEnabled(self.view_list.count() > 0)
+
+
+class RobotPage(QWidget):
+    """Touch points: the simulated UR is jogged onto a board corner of an extrinsics view, then "Capture TCP"."""
+
+    def __init__(self, wizard: CalibrationWizard, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.wizard = wizard
+        self.view_combo = QComboBox()
+        self.corner_spin = QSpinBox()
+        self.corner_spin.setRange(0, wizard.board.n_corners - 1)
+        self.tcp_label = QLabel("–")
+        self.tool_label = QLabel(
+            "touch probe tip (simulated UR5e); the TCP set on the robot must be this tool's"
+        )
+        self.tool_label.setWordWrap(True)
+        self.step_spin = QDoubleSpinBox()
+        self.step_spin.setRange(0.1, 50.0)
+        self.step_spin.setValue(1.0)
+        self.step_spin.setSuffix(" mm")
+        self.jog_buttons: dict[tuple[int, int], QPushButton] = {}
+        jog = QGridLayout()
+        for axis, name in enumerate("xyz"):
+            for k, sign in enumerate((-1, 1)):
+                b = QPushButton(f"{name}{'+' if sign > 0 else '-'}")
+                self.jog_buttons[(axis, sign)] = b
+                jog.addWidget(b, axis, k)
+        self.to_corner_button = QPushButton("Jog onto the corner (simulated)")
+        self.capture_button = QPushButton("Capture TCP")
+        self.table = QTableWidget(0, 4)
+        self.table.setHorizontalHeaderLabels(["view", "corner", "TCP x, y, z (mm)", ""])
+        self.remove_button = QPushButton("Remove touch point")
+        self.status_label = QLabel()
+        self.status_label.setWordWrap(True)
+        form = QFormLayout()
+        form.addRow("View (board where it was)", self.view_combo)
+        form.addRow("Board corner", self.corner_spin)
+        form.addRow("TCP used", self.tool_label)
+        form.addRow("TCP now (base frame)", self.tcp_label)
+        form.addRow("Jog step", self.step_spin)
+        left = QVBoxLayout()
+        left.addLayout(form)
+        left.addLayout(jog)
+        left.addWidget(self.to_corner_button)
+        left.addWidget(self.capture_button)
+        left.addWidget(self.status_label)
+        left.addStretch(1)
+        right = QVBoxLayout()
+        right.addWidget(self.table, 1)
+        right.addWidget(self.remove_button)
+        lay = QHBoxLayout(self)
+        lay.addLayout(left, 1)
+        lay.addLayout(right, 1)
+
+    def refresh(self, tcp: tuple[float, float, float] | None) -> None:
+        views = self.wizard.views_of(EXTRINSICS)
+        if [self.view_combo.itemText(i) for i in range(self.view_combo.count())] != views:
+            self.view_combo.clear()
+            self.view_combo.addItems(views)
+        self.tcp_label.setText("–" if tcp is None else ", ".join(f"{1000 * x:.2f}" for x in tcp) + " mm")
+        tps = self.wizard.session.touch_points
+        self.table.setRowCount(len(tps))
+        for r, t in enumerate(tps):
+            for c, text in enumerate(
+                (t.view_id, str(t.corner), ", ".join(f"{1000 * x:.1f}" for x in t.p_base_m))
+            ):
+                self.table.setItem(r, c, QTableWidgetItem(text))
+        self.capture_button.setEnabled(bool(views) and tcp is not None)
+
+
+class ResultsPage(QWidget):
+    """Each figure against its threshold with advice; save as the core's YAML and make it current."""
+
+    def __init__(self, wizard: CalibrationWizard, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.wizard = wizard
+        self.compute_button = QPushButton("Compute")
+        self.state_label = QLabel("not computed yet")
+        self.state_label.setWordWrap(True)
+        self.table = QTableWidget(0, 4)
+        self.table.setHorizontalHeaderLabels(["figure", "value", "threshold", "advice"])
+        self.table.horizontalHeader().setStretchLastSection(True)
+        self.path_edit = QLineEdit(str(wizard.folder / "calibration.yaml"))
+        self.current_check = QCheckBox("Make it the app's current calibration")
+        self.current_check.setChecked(True)
+        self.save_button = QPushButton("Save calibration")
+        self.save_button.setEnabled(False)
+        top = QHBoxLayout()
+        top.addWidget(self.compute_button)
+        top.addWidget(self.state_label, 1)
+        save = QHBoxLayout()
+        save.addWidget(self.path_edit, 1)
+        save.addWidget(self.current_check)
+        save.addWidget(self.save_button)
+        lay = QVBoxLayout(self)
+        lay.addLayout(top)
+        lay.addWidget(self.table, 1)
+        lay.addLayout(save)
+
+    def refresh(self) -> None:
+        checks = self.wizard.checks()
+        self.table.setRowCount(len(checks))
+        for r, c in enumerate(checks):
+            mark = "\N{CHECK MARK}" if c.ok else "\N{BALLOT X}"
+            cells = (
+                f"{mark} {c.name}",
+                f"{c.value:.3f} {c.unit}",
+                f"{'≤' if c.unit != '%' else '≥'} {c.threshold:.3g} {c.unit}",
+                c.advice,
+            )
+            for k, text in enumerate(cells):
+                self.table.setItem(r, k, QTableWidgetItem(text))
+        self.table.resizeColumnsToContents()
+        w = self.wizard
+        if w.result_error:
+            self.state_label.setText(f"calibration failed: {w.result_error}")
+        elif w.result is not None:
+            n_bad = sum(not c.ok for c in checks)
+            self.state_label.setText(
+                "all figures within their thresholds"
+                if not n_bad
+                else f"{n_bad} figure(s) outside their thresholds: see the advice"
+            )
+        self.save_button.setEnabled(w.result is not None)
+
+
+class CalibrationWizardWidget(QWidget):
+    """The guided calibration.
+
+    Parameters
+    ----------
+    wizard:
+        The model.
+    cell:
+        A :class:`~thermoteach_app.core.calibration.simulated_cell.SimulatedCalibrationCell`
+        (the simulated cell's board, sensors and UR), or None (no live source).
+    live:
+        Run the live loop (render and detect on a worker thread, continuously). False: frames
+        only by :meth:`analyse_now` (scripts, screenshots).
+    status:
+        The app's :class:`~thermoteach_app.core.cell_status.CellStatus`: a saved calibration
+        becomes its current one (and the settings' ``calibration/file``).
+    """
+
+    def __init__(
+        self,
+        wizard: CalibrationWizard,
+        cell: Any = None,
+        status: Any = None,
+        parent: QWidget | None = None,
+        live: bool = True,
+    ) -> None:
+        super().__init__(parent)
+        self.wizard = wizard
+        self.cell = cell
+        self.live = live
+        self.status = status
+        self._live_job: TaskWorker | None = None
+        self._jobs: list[TaskWorker] = []
+        self._sim_poses: dict[str, Any] = {}
+        self._closed = False
+        self.setFocusPolicy(Qt.FocusPolicy.StrongFocus)
+        self.step_list = QListWidget()
+        for s in STEPS:
+            self.step_list.addItem(TITLES[s])
+        self.step_list.setMaximumWidth(170)
+        self.step_list.setEnabled(False)
+        self.board_page = BoardPage(wizard)
+        self.capture_pages = {s: CapturePage(wizard, s) for s in CAPTURE}
+        self.robot_page = RobotPage(wizard)
+        self.results_page = ResultsPage(wizard)
+        self.pages = QStackedWidget()
+        self._page_of = {
+            BOARD: self.board_page,
+            **self.capture_pages,
+            ROBOT: self.robot_page,
+            RESULTS: self.results_page,
+        }
+        for s in STEPS:
+            self.pages.addWidget(self._page_of[s])
+        self.title = QLabel()
+        self.title.setObjectName("pageTitle")
+        self.blocker_label = QLabel()
+        self.blocker_label.setWordWrap(True)
+        self.blocker_label.setObjectName("blocker")
+        self.override_check = QCheckBox("Expert: allow Next anyway")
+        self.back_button, self.next_button = QPushButton("Back"), QPushButton("Next")
+        self.key_label = QLabel(KEY_HELP if cell is not None else "")
+        self.key_label.setObjectName("pageNote")
+        nav = QHBoxLayout()
+        nav.addWidget(self.blocker_label, 1)
+        nav.addWidget(self.override_check)
+        nav.addWidget(self.back_button)
+        nav.addWidget(self.next_button)
+        centre = QVBoxLayout()
+        centre.addWidget(self.title)
+        centre.addWidget(self.pages, 1)
+        centre.addWidget(self.key_label)
+        centre.addLayout(nav)
+        lay = QHBoxLayout(self)
+        lay.addWidget(self.step_list)
+        lay.addLayout(centre, 1)
+        self._timer = QTimer(self)
+        self._timer.setSingleShot(True)
+        self._timer.setInterval(LIVE_INTERVAL_MS)
+        self._timer.timeout.connect(self._start_live)
+        self.back_button.clicked.connect(self._back)
+        self.next_button.clicked.connect(self._next)
+        self.override_check.toggled.connect(lambda _: self._refresh_nav())
+        for page in self.capture_pages.values():
+            page.capture_button.clicked.connect(self.capture)
+            page.suggest_button.clicked.connect(self.go_to_suggestion)
+            page.suggest_button.setEnabled(cell is not None)
+            page.delete_button.clicked.connect(lambda _=False, p=page: self._delete_selected(p))
+        rp = self.robot_page
+        for (axis, sign), b in rp.jog_buttons.items():
+            b.clicked.connect(lambda _=False, a=axis, s=sign: self._jog(a, s))
+            b.setEnabled(cell is not None)
+        rp.to_corner_button.setEnabled(cell is not None)
+        rp.to_corner_button.clicked.connect(self.jog_onto_corner)
+        rp.capture_button.clicked.connect(self.capture_tcp)
+        rp.view_combo.currentTextChanged.connect(self._robot_view_changed)
+        rp.remove_button.clicked.connect(self._remove_touch_point)
+        self.results_page.compute_button.clicked.connect(self.compute)
+        self.results_page.save_button.clicked.connect(self.save_calibration)
+        bind(self, wizard.live_changed, self._on_live)
+        bind(self, wizard.views_changed, self._on_views)
+        bind(self, wizard.step_changed, self._on_step)
+        bind(self, wizard.result_changed, self.results_page.refresh)
+        self._on_step(wizard.step)
+        for s in CAPTURE:
+            self._update_errors(s)
+
+    # -- live frames (worker thread: render + detect) ----------------------------------------
+    def start_live(self) -> None:
+        if self._live_wanted() and not self._timer.isActive() and self._live_job is None:
+            self._timer.start()
+
+    def stop_live(self) -> None:
+        self._timer.stop()
+        if self._live_job is not None:
+            self._live_job.wait()
+            self._live_job = None
+
+    def _live_wanted(self) -> bool:
+        return (
+            self.cell is not None
+            and self.live
+            and not self._closed
+            and (self.wizard.step == BOARD or self.wizard.step in CAPTURE)
+        )
+
+    def analyse_now(self) -> None:
+        """Render and analyse one frame in the GUI thread (scripts, screenshots: ``live=False``)."""
+        if self.cell is not None:
+            self.wizard.apply_live(self.wizard.analyse(self.cell.render(), self.wizard.step))
+
+    def _start_live(self) -> None:
+        if not self._live_wanted() or self._live_job is not None:
+            return
+        pose, cell, wizard, step = self.cell.T_sensor_board, self.cell, self.wizard, self.wizard.step
+        job = TaskWorker(lambda progress, cancelled: wizard.analyse(cell.render(pose), step))
+        job.succeeded.connect(lambda a, j=job: self._live_done(j, a))
+        job.failed.connect(lambda exc, j=job: self._live_done(j, None, exc))
+        self._live_job = job
+        job.start()
+
+    def _live_done(self, job: TaskWorker, assessment: Any, exc: BaseException | None = None) -> None:
+        if job is not self._live_job:
+            return
+        job.wait()
+        self._live_job = None
+        if self._closed:
+            return
+        if assessment is not None:
+            self.wizard.apply_live(assessment)
+            page = self.capture_pages.get(self.wizard.step)
+            if page is not None and page.auto_check.isChecked() and self.wizard.auto_capture_ready():
+                self.capture()
+        elif exc is not None:
+            self.blocker_label.setText(f"live frame failed: {exc}")
+        if self._live_wanted():
+            self._timer.start()
+
+    def _on_live(self) -> None:
+        if self.wizard.step == BOARD:
+            self.board_page.refresh()
+        elif self.wizard.step in CAPTURE:
+            self.capture_pages[self.wizard.step].refresh_live()
+        self._refresh_nav()
+
+    # -- actions ------------------------------------------------------------------------------
+    def capture(self) -> None:
+        pose = self.cell.T_sensor_board if self.cell is not None else None
+        before = set(self.wizard.session.views)
+        v = self.wizard.capture()
+        page = self.capture_pages.get(self.wizard.step)
+        if page is not None:
+            page.verdict_label.setText(v.reason if v.accepted else f"refused: {v.reason}")
+        for vid in set(self.wizard.session.views) - before:
+            self._sim_poses[vid] = pose
+
+    def go_to_suggestion(self) -> bool:
+        st = self.wizard.coverage()
+        if self.cell is None or self.wizard.step not in CAPTURE:
+            return False
+        sug = st.suggestion
+        if sug is None:
+            return False
+        ok = self.cell.go_to(sug, CAPTURE[self.wizard.step], self.wizard.step == EXTRINSICS)
+        if not ok:
+            self.capture_pages[self.wizard.step].verdict_label.setText(
+                "the suggested pose does not fit the images"
+            )
+        return ok
+
+    def keyPressEvent(self, event: QKeyEvent) -> None:  # noqa: N802 - Qt override
+        move = KEY_MOVES.get(event.key())
+        if move is None or self.cell is None or self.wizard.step not in (BOARD, *CAPTURE):
+            super().keyPressEvent(event)
+            return
+        cam = CAPTURE.get(self.wizard.step, "thermal")
+        self.cell.move(cam, *move)
+
+    def _delete_selected(self, page: CapturePage) -> None:
+        item = page.view_list.currentItem()
+        if item is not None:
+            self.wizard.delete_view(item.data(Qt.ItemDataRole.UserRole))
+
+    def _jog(self, axis: int, sign: int) -> None:
+        self.cell.jog(axis, sign * self.robot_page.step_spin.value() / 1000.0)
+        self.robot_page.refresh(self.cell.read_tcp())
+
+    def _robot_view_changed(self, vid: str) -> None:
+        if self.cell is not None and vid in self._sim_poses and self._sim_poses[vid] is not None:
+            self.cell.T_sensor_board = self._sim_poses[vid]
+
+    def jog_onto_corner(self) -> None:
+        vid = self.robot_page.view_combo.currentText()
+        self.cell.tcp_to_corner(self.robot_page.corner_spin.value(), self._sim_poses.get(vid))
+        self.robot_page.refresh(self.cell.read_tcp())
+
+    def capture_tcp(self) -> None:
+        rp = self.robot_page
+        tcp = self.cell.read_tcp() if self.cell is not None else None
+        if tcp is None:
+            return
+        try:
+            self.wizard.add_touch_point(rp.view_combo.currentText(), rp.corner_spin.value(), tcp)
+        except (KeyError, ValueError) as exc:
+            rp.status_label.setText(str(exc))
+            return
+        rp.status_label.setText(f"touch point {len(self.wizard.session.touch_points)} taken")
+        rp.corner_spin.setValue(
+            (rp.corner_spin.value() + self.wizard.board.cols - 1) % self.wizard.board.n_corners
+        )
+
+    def _remove_touch_point(self) -> None:
+        r = self.robot_page.table.currentRow()
+        if 0 <= r < len(self.wizard.session.touch_points):
+            self.wizard.remove_touch_point(r)
+
+    def compute(self) -> None:
+        """Calibrate on a copy of the session, off the GUI thread."""
+        self.results_page.state_label.setText("computing ...")
+        self.results_page.compute_button.setEnabled(False)
+        session = self.wizard.session.copy()
+        self._run(lambda p, c: session.compute(), self._computed, self._compute_failed)
+
+    def _computed(self, result: Any) -> None:
+        self.results_page.compute_button.setEnabled(True)
+        self.wizard.set_result(result)
+
+    def _compute_failed(self, exc: BaseException) -> None:
+        self.results_page.compute_button.setEnabled(True)
+        self.wizard.set_result(None, str(exc))
+
+    def save_calibration(self) -> Path | None:
+        path = Path(self.results_page.path_edit.text())
+        try:
+            out = self.wizard.save_calibration(path)
+        except (OSError, ValueError) as exc:
+            self.results_page.state_label.setText(f"not saved: {exc}")
+            return None
+        text = f"saved {out}"
+        if self.results_page.current_check.isChecked() and self.status is not None:
+            from PySide6.QtCore import QSettings
+
+            from thermoteach_app.core.cell_status import calibration_info
+            from thermoteach_app.ui.settings import CALIBRATION_FILE
+
+            self.status.update(calibration=calibration_info(out))
+            QSettings().setValue(CALIBRATION_FILE, str(out.resolve()))
+            text += "; it is now the app's calibration"
+        self.results_page.state_label.setText(text)
+        return out
+
+    def _run(self, fn, ok, failed) -> None:
+        job = TaskWorker(fn)
+        self._jobs.append(job)
+
+        def done(cb, value, j=job):
+            j.wait()
+            if j in self._jobs:
+                self._jobs.remove(j)
+            if not self._closed:
+                cb(value)
+
+        job.succeeded.connect(lambda r: done(ok, r))
+        job.failed.connect(lambda e: done(failed, e))
+        job.start()
+
+    def _update_errors(self, step: str) -> None:
+        if len(self.wizard.views_of(step)) < 4:
+            self.capture_pages[step].errors = {}
+            self.capture_pages[step].refresh_views()
+            return
+        wizard = self.wizard
+
+        def got(errors: dict[str, float], s=step) -> None:
+            self.capture_pages[s].errors = errors
+            self.capture_pages[s].refresh_views()
+
+        self._run(lambda p, c: wizard.step_errors(step), got, lambda e: None)
+
+    # -- model events ---------------------------------------------------------------------------
+    def _on_views(self) -> None:
+        if self.wizard.step in CAPTURE:
+            self.capture_pages[self.wizard.step].refresh_views()
+            self._update_errors(self.wizard.step)
+        self.robot_page.refresh(self.cell.read_tcp() if self.cell is not None else None)
+        self._refresh_nav()
+
+    def _on_step(self, step: str) -> None:
+        i = STEPS.index(step)
+        self.pages.setCurrentIndex(i)
+        self.step_list.setCurrentRow(i)
+        self.title.setText(f"Step {i + 1} of {len(STEPS)}: {TITLES[step]}")
+        if step in CAPTURE:
+            self.capture_pages[step].refresh_views()
+        if step == ROBOT:
+            self.robot_page.refresh(self.cell.read_tcp() if self.cell is not None else None)
+            self._robot_view_changed(self.robot_page.view_combo.currentText())
+        if step == RESULTS:
+            self.results_page.refresh()
+            if self.wizard.result is None:
+                self.compute()
+        self._refresh_nav()
+        self.start_live()
+
+    def _refresh_nav(self) -> None:
+        why = self.wizard.blocker()
+        last = self.wizard.step == RESULTS
+        self.next_button.setEnabled(not last and (not why or self.override_check.isChecked()))
+        self.back_button.setEnabled(self.wizard.step != BOARD)
+        self.blocker_label.setText(f"Next is disabled: {why}" if why and not last else "")
+
+    def _next(self) -> None:
+        try:
+            self.wizard.next(override=self.override_check.isChecked())
+        except ValueError as exc:
+            self.blocker_label.setText(str(exc))
+
+    def _back(self) -> None:
+        self.wizard.back()
+
+    def close_workers(self) -> None:
+        """Stop the live loop and wait for every job (window closing, test teardown)."""
+        self._closed = True
+        self.stop_live()
+        for job in list(self._jobs):
+            job.wait()
+        self._jobs.clear()
+
+    def closeEvent(self, event) -> None:  # noqa: N802 - Qt override
+        self.close_workers()
+        super().closeEvent(event)
+
+    def hideEvent(self, event) -> None:  # noqa: N802 - Qt override
+        # also when the main window closes or another tab is shown: no live work while unseen
+        self.stop_live()
+        for job in list(self._jobs):
+            job.wait()
+        super().hideEvent(event)
+
+    def showEvent(self, event) -> None:  # noqa: N802 - Qt override
+        super().showEvent(event)
+        self.start_live()
+
+
+def simulated_wizard(
+    folder: str | Path, scale: float = 0.4, seed: int = 0, heated: bool = True, cfg: Any = None
+) -> tuple[CalibrationWizard, Any]:
+    """A wizard (resumed if ``folder`` holds one) over the simulated calibration cell, and that cell."""
+    from thermoteach_app.core.calibration.board import ChessboardModel
+    from thermoteach_app.core.calibration.coverage import nominal_camera
+    from thermoteach_app.core.calibration.guided import NOMINAL_HFOV_DEG
+    from thermoteach_app.core.calibration.simulated_cell import SimulatedCalibrationCell
+    from thermoteach_app.core.sensors.simulated.rig import default_rig
+
+    rig = default_rig(depth_scale=scale, rgb_scale=scale)
+    board = ChessboardModel()
+    nominal = {
+        name: nominal_camera(cam.width, cam.height, NOMINAL_HFOV_DEG[name], name)
+        for name, cam in (("rgb", rig.rgb_camera), ("thermal", rig.thermal_camera))
+    }
+    wizard = CalibrationWizard.open(folder, board, rig.depth_camera, nominal, cfg)
+    return wizard, SimulatedCalibrationCell(rig, board, seed, heated)
+
+
+__all__ = ["CalibrationWizardWidget", "simulated_wizard"]
