@@ -58,6 +58,16 @@ def main() -> int:
             raise SystemExit(f"screenshots: cannot write {path}")
         print(f"wrote {path}", flush=True)
 
+    def errors_shown(limit_s: float = 120.0) -> None:
+        page = w.capture_pages.get(wizard.step)
+        end = time.monotonic() + limit_s
+        while (
+            page is not None
+            and len(page.errors) < len(wizard.views_of(wizard.step))
+            and time.monotonic() < end
+        ):
+            pause(0.2)
+
     def frames(n: int = 2) -> None:
         for _ in range(n):
             w.analyse_now()
@@ -82,15 +92,16 @@ def main() -> int:
     w.next_button.click()
     fill(20, stop_before=5)
     frames(2)  # the same pose again: refused as too similar
-    pause(2.0)
+    errors_shown()
     shot("calibration-rgb.png")
     fill(30)
     w.next_button.click()
     fill(30)
-    pause(2.0)
+    errors_shown()
     shot("calibration-thermal.png")
     w.next_button.click()
     fill(20)
+    errors_shown()
     shot("calibration-extrinsics.png")
     w.next_button.click()
     rp, b = w.robot_page, wizard.board

@@ -72,7 +72,7 @@ def _fill_step(qtbot, w, wizard, frames, max_views=16):
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(1500)  # 40 to 60 views rendered and detected: minutes on 2 shared cores
+@pytest.mark.timeout(2400)  # about 40 views rendered and detected: 22 min at load 16 on 2 cores
 def test_wizard_end_to_end_on_the_simulated_cell(qtbot, tmp_path, frames):
     from thermoteach_app.core.calibration.calibration_file import load_rig, read_calibration
     from thermoteach_app.core.calibration.evaluate import rig_error

@@ -111,7 +111,7 @@ class BoardPage(QWidget):
         )
         need = self.wizard.cfg.min_contrast_k
         go = a.contrast_k >= need
-        where = "copper vs plastic squares" if corners is not None else "whole frame (board not found)"
+        where = "copper vs plastic squares" if corners is not None else "whole frame: board not found"
         self.contrast_label.setText(
             f"{'GO' if go else 'NO-GO'}: {a.contrast_k:.1f} K ({where}), need {need:.0f} K"
             + ("" if go else ": switch the heater on and wait")
@@ -154,7 +154,7 @@ class CapturePage(QWidget):
         buttons.addStretch(1)
         left.addLayout(buttons)
         right = QVBoxLayout()
-        right.addWidget(QLabel(f"Coverage of the {CAPTURE[step]} image"))
+        right.addWidget(QLabel(f"Coverage of the {'RGB' if CAPTURE[step] == RGB else 'thermal'} image"))
         right.addWidget(self.map, 1)
         right.addWidget(self.bars)
         right.addWidget(QLabel("Views (reprojection error)"))
