@@ -193,7 +193,7 @@ class CalibrationWizard:
     def _new_models(self) -> dict[str, CoverageModel]:
         cov = self.cfg.coverage
         ext = CoverageConfig(
-            grid=(1, 1), min_points_per_cell=1, tilt_target_deg=cov.tilt_target_deg * 0.6,
+            grid=cov.grid, min_points_per_cell=0, tilt_target_deg=cov.tilt_target_deg * 0.6,
             distance_span_m=0.1, min_views=self.cfg.extrinsics_views,
             similar_frac=cov.similar_frac, similar_deg=cov.similar_deg, max_motion_px=cov.max_motion_px,
         )  # fmt: skip

@@ -232,8 +232,9 @@ class RobotPage(QWidget):
                 jog.addWidget(b, axis, k)
         self.to_corner_button = QPushButton("Jog onto the corner (simulated)")
         self.capture_button = QPushButton("Capture TCP")
-        self.table = QTableWidget(0, 4)
-        self.table.setHorizontalHeaderLabels(["view", "corner", "TCP x, y, z (mm)", ""])
+        self.table = QTableWidget(0, 3)
+        self.table.setHorizontalHeaderLabels(["view", "corner", "TCP x, y, z (mm, base frame)"])
+        self.table.horizontalHeader().setStretchLastSection(True)
         self.remove_button = QPushButton("Remove touch point")
         self.status_label = QLabel()
         self.status_label.setWordWrap(True)
@@ -270,6 +271,7 @@ class RobotPage(QWidget):
                 (t.view_id, str(t.corner), ", ".join(f"{1000 * x:.1f}" for x in t.p_base_m))
             ):
                 self.table.setItem(r, c, QTableWidgetItem(text))
+        self.table.resizeColumnsToContents()
         self.capture_button.setEnabled(bool(views) and tcp is not None)
 
 
@@ -641,6 +643,7 @@ class CalibrationWizardWidget(QWidget):
         self.pages.setCurrentIndex(i)
         self.step_list.setCurrentRow(i)
         self.title.setText(f"Step {i + 1} of {len(STEPS)}: {TITLES[step]}")
+        self.key_label.setVisible(self.cell is not None and (step == BOARD or step in CAPTURE))
         if step in CAPTURE:
             self.capture_pages[step].refresh_views()
         if step == ROBOT:
