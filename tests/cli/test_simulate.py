@@ -179,7 +179,21 @@ def test_simulate_with_an_estimated_calibration(tmp_path, capsys):
     """A recording made with a calibration carries it; fusion then runs on the estimated rig."""
     session = tmp_path / "calib"
     assert (
-        main(["simulate", "--calibration-session", "--views", "12", "--seed", "2", "--out", str(session)])
+        # random poses: the session this test was written with (a guided one takes longer to render)
+        main(
+            [
+                "simulate",
+                "--calibration-session",
+                "--views",
+                "12",
+                "--seed",
+                "2",
+                "--poses",
+                "random",
+                "--out",
+                str(session),
+            ]
+        )
         == 0
     )
     assert main(["calibrate", "rig", str(session), "--out", str(tmp_path / "rig.yaml")]) == 0
@@ -363,3 +377,31 @@ def test_simulate_bad_cell_option_is_one_line_naming_the_flag(tmp_path, capsys, 
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and flag in err[0], err
     assert not (tmp_path / "r").exists()
+
+
+def test_simulate_names_the_flag_for_a_calibration_of_another_resolution(tmp_path, capsys):
+    """issue 11: a half-resolution calibration is refused with the flags to use, or scaled and said so."""
+    from thermoteach_app.core.calibration.calibration_file import CalibrationRecord, write_calibration
+    from thermoteach_app.core.sensors.simulated.rig import default_rig
+
+    rig = default_rig(depth_scale=0.5, rgb_scale=0.5)
+    rec = CalibrationRecord()
+    rec.cameras.update({"sensor": rig.depth_camera, "rgb": rig.rgb_camera, "thermal": rig.thermal_camera})
+    rec.transforms.update(
+        {
+            "T_sensor_rgb": rig.T_sensor_rgb,
+            "T_sensor_thermal": rig.T_sensor_thermal,
+            "T_base_sensor": rig.T_base_sensor,
+        }
+    )
+    cal = write_calibration(tmp_path / "rig.yaml", rec)
+    args = ["simulate", "--seconds", "0.3", "--resolution-scale", "0.25", "--calibration", str(cal)]
+    assert main([*args, "--out", str(tmp_path / "rec")]) == 2
+    err = capsys.readouterr().err
+    assert "sensor delivers" in err and "--resolution-scale" in err and "--scale-calibration" in err
+    assert main([*args, "--scale-calibration", "--out", str(tmp_path / "rec2")]) == 0
+    out = capsys.readouterr().out
+    assert "rgb_camera: intrinsics scaled from 640x512 to 320x256 (x0.5)" in out
+    rec2 = Recording.open(tmp_path / "rec2")
+    assert rec2.rig.rgb_camera.width == 320
+    assert abs(rec2.rig.rgb_camera.fx - default_rig(rgb_scale=0.25).rgb_camera.fx) < 1e-6
