@@ -25,6 +25,9 @@ def main() -> int:
     """Render every step; returns the exit code."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", type=Path, default=REPO / "docs" / "images")
+    p.add_argument(
+        "--resume", type=Path, default=None, help="a finished session folder: shoot only its results"
+    )
     args = p.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="thermoteach-calib-shots-"))
     os.environ.setdefault("QT_QPA_PLATFORM", "xcb")
@@ -46,7 +49,7 @@ def main() -> int:
             time.sleep(0.01)
 
     args.out.mkdir(parents=True, exist_ok=True)
-    wizard, cell = simulated_wizard(tmp / "session", heated=False)
+    wizard, cell = simulated_wizard(args.resume or tmp / "session", heated=False)
     w = CalibrationWizardWidget(wizard, cell, CellStatus(), live=False)
     w.resize(1500, 860)
     w.show()
@@ -84,6 +87,14 @@ def main() -> int:
             if wizard.live.verdict.accepted:
                 w.capture()
 
+    if args.resume is not None:
+        end = time.monotonic() + 600
+        while wizard.result is None and not wizard.result_error and time.monotonic() < end:
+            pause(0.2)
+        w.results_page.refresh()
+        shot("calibration-results.png")
+        w.close_workers()
+        return 0
     frames(1)
     shot("calibration-board-cold.png")
     cell.heated = True

@@ -187,6 +187,7 @@ class CalibrationWizard:
         self.result: SessionResult | None = None
         self.result_error = ""
         self.saved_to: Path | None = None
+        self._corner_cache: dict[int, dict[str, float]] = {}
         self._models = self._new_models()
 
     # -- construction, persistence --------------------------------------------------------
@@ -495,17 +496,17 @@ class CalibrationWizard:
                     ok,
                 )
             )
-            cov = res.intrinsics[name].coverage
-            if cov is not None:
-                reach = cov.area_fraction
+            err = self._corner_error(name)
+            if np.isfinite(err):
+                oke = err <= cfg.max_rms_px
                 out.append(
                     Check(
-                        f"{name} image reached",
-                        100 * reach,
-                        50.0,
-                        "%",
-                        reach >= 0.5,
-                        "" if reach >= 0.5 else "take more views near the image corners",
+                        f"{name} model error at the image corners",
+                        err,
+                        cfg.max_rms_px,
+                        "px",
+                        oke,
+                        "" if oke else "take more views near the image corners",
                     )
                 )
             cons = res.extrinsics[name].consistency_mm
@@ -544,6 +545,29 @@ class CalibrationWizard:
                 )
             )
         return out  # fmt: skip
+
+    def _corner_error(self, name: str) -> float:
+        """One-sigma projection uncertainty (px) of camera ``name``'s intrinsics at the worst image corner."""
+        from thermoteach_app.core.calibration.uncertainty import model_error_map
+
+        if self.result is None or name not in self.result.intrinsics:
+            return float("nan")
+        cache = self._corner_cache.setdefault(id(self.result), {})
+        if name not in cache:
+            intr = self.result.intrinsics[name]
+            try:
+                m = model_error_map(
+                    intr.corners,
+                    intr.poses,
+                    self.board,
+                    intr.camera,
+                    self.cfg.working_distance_m,
+                    self.session.intrinsics_cfg.fix_k3,
+                )
+                cache[name] = m.corner_px
+            except ValueError:
+                cache[name] = float("nan")
+        return cache[name]
 
     def save_calibration(self, path: str | Path) -> Path:
         """Write the result as the core's calibration YAML and record it in the session."""
