@@ -214,6 +214,19 @@ class Resample:
         )
 
 
+@dataclass(frozen=True)
+class Composite:
+    """Several commands applied in order as one edit (a held arrow key's nudges, merged)."""
+
+    commands: tuple[EditCommand, ...]
+    description: str = "edit"
+
+    def apply(self, path: RobotPath) -> RobotPath:
+        for command in self.commands:
+            path = command.apply(path)
+        return path
+
+
 class PathEditor:
     """Runs edit commands on a path with undo and redo.
 
@@ -223,6 +236,10 @@ class PathEditor:
         The initial path.
     check_config:
         Thresholds of the checks an edit must not break.
+    refuse_failing:
+        Refuse an edit that makes a passing path fail its checks (True). False lets the edit
+        through and only reports: an interactive editor shows the failing waypoints in red
+        and export and run refuse the path until it passes again.
 
     Signals
     -------
@@ -232,9 +249,12 @@ class PathEditor:
 
     changed = Signal(object)
 
-    def __init__(self, path: RobotPath, check_config: CheckConfig = DEFAULT_CHECKS) -> None:
+    def __init__(
+        self, path: RobotPath, check_config: CheckConfig = DEFAULT_CHECKS, refuse_failing: bool = True
+    ) -> None:
         self._path = path
         self._config = check_config
+        self.refuse_failing = refuse_failing
         self._report = path.check(check_config)
         self._undo: list[tuple[EditCommand, RobotPath, CheckReport]] = []
         self._redo: list[tuple[EditCommand, RobotPath, CheckReport]] = []
@@ -260,16 +280,36 @@ class PathEditor:
         """Apply ``command``; raises :class:`PathEditError` (path unchanged) if it is refused.
 
         A command is refused if the current path passes its checks and the edited one does
-        not; on a path that already fails, edits are allowed so that the user can repair it.
+        not (unless ``refuse_failing`` is off); on a path that already fails, edits are allowed
+        so that the user can repair it.
         """
         new = command.apply(self._path)
         report = new.check(self._config)
-        if self._report.ok and not report.ok:
+        if self.refuse_failing and self._report.ok and not report.ok:
             raise PathEditError(f"{command.description} refused: {report.summary()}")
         self._undo.append((command, self._path, self._report))
         self._redo.clear()
         self._set(new, report)
         return new
+
+    def merge_last(self) -> None:
+        """Fold the last two edits into one undo step (their commands as a :class:`Composite`).
+
+        Undo then goes back to the path before the first of them. Only right after an
+        :meth:`execute` (nothing to redo); emits nothing, since the path does not change.
+        """
+        if len(self._undo) < 2 or self._redo:
+            raise PathEditError("merge needs two edits done and nothing to redo")
+        second, _, _ = self._undo.pop()
+        first, before, before_report = self._undo.pop()
+        parts = [*(first.commands if isinstance(first, Composite) else (first,)), second]
+        merged = Composite(tuple(parts), description=second.description)
+        self._undo.append((merged, before, before_report))
+
+    @property
+    def undo_count(self) -> int:
+        """Edits that can be undone (one per undo step)."""
+        return len(self._undo)
 
     def undo(self) -> RobotPath:
         if not self._undo:
