@@ -228,3 +228,65 @@ class PathEditSession:
         else:
             self.save_problem = None
             self.saves += 1
+
+
+def with_robot(path: RobotPath, model: Any = None, tcp: Any = None) -> RobotPath:
+    """The same TCP path for another arm or tool: the joints solved again (new IK branch).
+
+    The taught poses of the tool stay where they are; only the flange (and so the joint
+    solution and its checks) moves with a new TCP. ``None`` keeps the path's own.
+    """
+    from dataclasses import replace
+
+    from thermoteach_app.core.robot.kinematics import get_model
+
+    new_model = path.model if model is None else get_model(model)
+    new_tcp = path.tcp if tcp is None else np.asarray(tcp, dtype=np.float64).reshape(6)
+    if new_model.name == path.model.name and np.allclose(new_tcp, path.tcp, atol=1e-12):
+        return path
+    return replace(path, model=new_model, tcp=new_tcp, branch=None)
+
+
+#: Export formats: name -> file suffix.
+EXPORT_FORMATS = {"urscript": ".script", "json": ".json"}
+
+
+def export_path(
+    path: RobotPath,
+    file: Any,
+    fmt: str = "urscript",
+    name: str | None = None,
+    limits: Any = None,
+    check_config: CheckConfig = DEFAULT_CHECKS,
+) -> list[Any]:
+    """Write a path that passes its checks as URScript or robot path JSON; returns the files written.
+
+    A path that fails raises :class:`~thermoteach_app.core.robot.errors.PathCheckError`
+    before anything is written. A URScript program longer than the controller takes is
+    split into parts ``NAME.script``, ``NAME_2.script`` ... (see
+    :func:`~thermoteach_app.core.robot.urscript.urscript_programs`). Every file is written
+    atomically: a failed write leaves any earlier file as it was.
+    """
+    from pathlib import Path
+
+    from thermoteach_app.core.fileio import write_text_atomic
+    from thermoteach_app.core.robot.errors import PathCheckError
+    from thermoteach_app.core.robot.pathjson import save_robot_path
+    from thermoteach_app.core.robot.timing import DEFAULT_LIMITS
+    from thermoteach_app.core.robot.urscript import urscript_programs
+
+    if fmt not in EXPORT_FORMATS:
+        raise ValueError(f"export format must be one of {', '.join(EXPORT_FORMATS)}, got {fmt!r}")
+    lim = DEFAULT_LIMITS if limits is None else limits
+    report = path.check(check_config)
+    if not report.ok:
+        raise PathCheckError(report)
+    out = Path(file)
+    if fmt == "json":
+        save_robot_path(out, path, path.trajectory(lim), lim)
+        return [out]
+    programs = urscript_programs(path, name, lim, check_config=check_config)
+    files = [out] + [out.with_name(f"{out.stem}_{i + 1}{out.suffix}") for i in range(1, len(programs))]
+    for f, text in zip(files, programs, strict=True):
+        write_text_atomic(f, text)
+    return files

@@ -32,6 +32,7 @@ from PySide6.QtWidgets import (
 from thermoteach_app import __version__
 from thermoteach_app.core.cell_status import CellStatus, calibration_info
 from thermoteach_app.core.frames import Frame, FrameTruth
+from thermoteach_app.core.path_edit import PathEditSession, with_robot
 from thermoteach_app.core.session import LiveSession, error_message
 from thermoteach_app.core.teach_processing import (
     EditModel,
@@ -48,6 +49,7 @@ from thermoteach_app.ui import settings as app_settings
 from thermoteach_app.ui.binding import bind, unbind
 from thermoteach_app.ui.calibrate_page import CalibratePage
 from thermoteach_app.ui.edit_page import EditPage
+from thermoteach_app.ui.robot_dialogs import ExportDialog, RobotSettingsDialog
 from thermoteach_app.ui.run_page import RunPage
 from thermoteach_app.ui.sources import (
     RECORDING,
@@ -141,6 +143,8 @@ class MainWindow(QMainWindow):
         self.processing = processing or ProcessingConfig()
         self.teach_session: TeachSession | None = None
         self.edit_model = EditModel()
+        #: The take's robot path under edit (None before a take).
+        self.path_edit: PathEditSession | None = None
         self.status_model = status or CellStatus()
         if self.status_model.sessions_root is None or sessions_root is not None:
             self.status_model.sessions_root = sessions_root or app_settings.sessions_root(self.settings)
@@ -157,7 +161,13 @@ class MainWindow(QMainWindow):
         self.views = self.teach_page.views
         self.controls = self.teach_page.controls
         self.edit_page = EditPage(self.edit_model, view_factory=view_factory)
-        self.run_page = RunPage(self.edit_model, self.status_model)
+        self.run_page = RunPage(self.edit_model, self.status_model, view_factory=view_factory)
+        self.run_page.show_dialogs = show_dialogs
+        self.run_page.running_changed.connect(self._on_run_running)
+        self.run_page.settings_button.clicked.connect(self.open_robot_settings)
+        self.edit_page.export_requested.connect(self.open_export_dialog)
+        self.export_dialog: ExportDialog | None = None
+        self._apply_robot_settings(self._initial_robot_settings())
         self.tabs = QTabWidget()
         self.tabs.setObjectName("roundTabs")
         for i, (name, page) in enumerate(
@@ -227,6 +237,18 @@ class MainWindow(QMainWindow):
         self.record_action.setToolTip(f"Record a teaching stroke into a new session / stop ({RECORD_KEY})")
         self.record_action.triggered.connect(self.toggle_recording)
         self.addAction(self.record_action)
+        self.robot_settings_action = QAction("&Robot…", self)
+        self.robot_settings_action.setToolTip("Robot model, controller address, TCP and speeds")
+        self.robot_settings_action.triggered.connect(self.open_robot_settings)
+        self.export_action = QAction("&Export path…", self)
+        self.export_action.setShortcut(QKeySequence("Ctrl+E"))
+        self.export_action.triggered.connect(self.open_export_dialog)
+        # always in the toolbar; Esc stops the arm while a run is active
+        self.stop_action = QAction("■ STOP robot", self)
+        self.stop_action.setObjectName("stopRobotAction")
+        self.stop_action.setToolTip("Stop the robot now (Esc while it runs)")
+        self.stop_action.setShortcutContext(Qt.ShortcutContext.ApplicationShortcut)
+        self.stop_action.triggered.connect(self.stop_robot)
 
     def _make_menus(self) -> None:
         file_menu = self.menuBar().addMenu("&File")
@@ -234,6 +256,7 @@ class MainWindow(QMainWindow):
         self.recent_menu = file_menu.addMenu("Recent sessions")
         self.recent_menu.aboutToShow.connect(self._fill_recent_menu)
         file_menu.addAction(self.open_action)
+        file_menu.addAction(self.export_action)
         file_menu.addSeparator()
         file_menu.addAction(self.sessions_root_action)
         file_menu.addAction(self.reset_settings_action)
@@ -241,6 +264,8 @@ class MainWindow(QMainWindow):
         file_menu.addAction(self.quit_action)
         teach_menu = self.menuBar().addMenu("&Teach")
         teach_menu.addAction(self.record_action)
+        settings_menu = self.menuBar().addMenu("&Settings")
+        settings_menu.addAction(self.robot_settings_action)
         play_menu = self.menuBar().addMenu("&Playback")
         play_menu.addAction(self.play_action)
         play_menu.addAction(self.restart_action)
@@ -256,6 +281,12 @@ class MainWindow(QMainWindow):
         toolbar.addSeparator()
         toolbar.addAction(self.open_session_action)
         toolbar.addAction(self.open_action)
+        toolbar.addSeparator()
+        toolbar.addAction(self.stop_action)
+        stop_button = toolbar.widgetForAction(self.stop_action)
+        if stop_button is not None:
+            stop_button.setObjectName("stopRobotButton")
+            stop_button.setStyleSheet("color: white; background: #c62828; font-weight: bold; padding: 2px 10px;")
 
     def _make_status_bar(self) -> None:
         self.frame_label = QLabel("frame –")
@@ -620,8 +651,22 @@ class MainWindow(QMainWindow):
         self.take_processed.emit(None)
         self._restore_preview_if_take()
 
-    def _on_take_processed(self, result: TakeResult) -> None:
+    def _set_take(self, result: TakeResult) -> None:
+        """Show a take in Edit and Run: its path becomes the path under edit (autosaved into the session)."""
         self.edit_model.set(result)
+        edit = None
+        if result.robot_path is not None:
+            path, robot = result.robot_path, self.robot_settings
+            if robot.tcp_configured or robot.model != path.model.name:
+                # the taught tool poses, solved for the arm and tool of the robot settings
+                path = with_robot(path, robot.model, robot.tcp if robot.tcp_configured else None)
+            edit = PathEditSession(path, session=self.teach_session)
+        self.path_edit = edit
+        self.edit_page.set_edit(edit)
+        self.run_page.set_edit(edit)
+
+    def _on_take_processed(self, result: TakeResult) -> None:
+        self._set_take(result)
         self.tabs.setCurrentWidget(self.edit_page)
         if result.problem is not None:
             self.show_error("No robot path", result.problem)
@@ -634,6 +679,69 @@ class MainWindow(QMainWindow):
         self.teach_session = session
         self.setWindowTitle(WINDOW_TITLE if session is None else f"{WINDOW_TITLE} \N{EM DASH} {session.name}")
         self.status_model.update(session_folder=None if session is None else session.folder)
+
+    # -- robot, export, run ---------------------------------------------------------------
+    def _initial_robot_settings(self) -> app_settings.RobotSettings:
+        """The saved robot settings; without any, the robot of the device configuration (``--config``)."""
+        if self.settings.contains(app_settings.ROBOT_MODEL):
+            return app_settings.load_robot_settings(self.settings)
+        info = self.status_model.robot
+        backend = "simulated" if info.simulated else "ur-rtde"
+        return app_settings.RobotSettings(
+            model=info.model, backend=backend, host=info.host or "", tcp=info.tcp
+        )
+
+    def _apply_robot_settings(self, robot: app_settings.RobotSettings) -> None:
+        self.robot_settings = robot
+        self.status_model.update(robot=robot.info())
+        self.edit_page.limits = robot.limits()
+        self.edit_page.playback.invalidate()
+        self.run_page.set_robot(robot)
+
+    def set_robot_settings(self, robot: app_settings.RobotSettings) -> None:
+        """Use and save new robot settings."""
+        app_settings.save_robot_settings(robot, self.settings)
+        self._apply_robot_settings(robot)
+
+    def open_robot_settings(self) -> RobotSettingsDialog | None:
+        """Settings > Robot (a modal dialog; returns it, shown)."""
+        if self.run_page.is_running:
+            self.show_error("Robot settings", "stop the run first")
+            return None
+        dialog = RobotSettingsDialog(self.robot_settings, self)
+        dialog.setAttribute(Qt.WidgetAttribute.WA_DeleteOnClose)
+        dialog.accepted.connect(lambda: self.set_robot_settings(dialog.robot()))
+        dialog.open()
+        return dialog
+
+    def open_export_dialog(self) -> ExportDialog | None:
+        """The export dialog for the path under edit (window-modal; returns it, shown)."""
+        if self.path_edit is None:
+            self.show_error("Nothing to export", "no robot path yet: record a stroke first")
+            return None
+        session = self.teach_session
+        folder = session.exports_dir if session is not None else Path.cwd()
+        dialog = ExportDialog(self.path_edit.path, self.robot_settings, folder, self)
+        dialog.setAttribute(Qt.WidgetAttribute.WA_DeleteOnClose)
+        dialog.accepted.connect(lambda: self._on_exported(dialog))
+        dialog.finished.connect(lambda _=0: setattr(self, "export_dialog", None))
+        self.export_dialog = dialog
+        dialog.open()
+        return dialog
+
+    def _on_exported(self, dialog: ExportDialog) -> None:
+        files = ", ".join(str(f) for f in dialog.written)
+        if self.teach_session is not None:
+            self.teach_session.log(f"exported {dialog.fmt}: {files}")
+        self.statusBar().showMessage(f"exported {files}", 10000)
+
+    def stop_robot(self) -> None:
+        """Stop the robot (the Stop button, Esc while running)."""
+        self.run_page.stop()
+
+    def _on_run_running(self, running: bool) -> None:
+        self.stop_action.setShortcut(QKeySequence("Esc") if running else QKeySequence())
+        self.robot_settings_action.setEnabled(not running)
 
     # -- sessions ------------------------------------------------------------------------
     def open_session_dialog(self) -> None:
@@ -668,7 +776,7 @@ class MainWindow(QMainWindow):
         return True
 
     def _on_session_restored(self, result: TakeResult) -> None:
-        self.edit_model.set(result)
+        self._set_take(result)
         if result.robot_path is not None:
             self.tabs.setCurrentWidget(self.edit_page)
         self.take_processed.emit(result)
@@ -706,6 +814,7 @@ class MainWindow(QMainWindow):
         self.controls.stroke_box.setCurrentIndex(0)
         self.controls.speed_box.setValue(DEFAULT_SPEED_MM_S)
         self.settings.clear()  # the controls above wrote their defaults back
+        self._apply_robot_settings(app_settings.RobotSettings())
         self.status_model.update(
             sessions_root=app_settings.sessions_root(self.settings),
             max_calibration_age_days=app_settings.max_calibration_age_days(self.settings),
@@ -762,3 +871,4 @@ class MainWindow(QMainWindow):
             unbind(signal, slot)
         self.teach_page.disconnect_session()
         self.edit_page.disconnect_model()
+        self.run_page.disconnect_model()

@@ -107,3 +107,28 @@ def test_a_failed_autosave_keeps_the_previous_file(good_path, tmp_path, monkeypa
     es.execute(es.nudge_command("path", 1))
     assert "No space left" in es.save_problem
     assert session.robot_path_file.read_bytes() == before
+
+
+def test_with_robot_and_export(good_path, tmp_path):
+    from thermoteach_app.core.path_edit import export_path, with_robot
+    from thermoteach_app.core.robot.errors import PathCheckError
+    from thermoteach_app.core.robot.timing import RobotLimits
+    from thermoteach_app.core.robot.urscript import urscript_program
+
+    assert with_robot(good_path) is good_path
+    tool = with_robot(good_path, "ur10e", (0, 0, 0.1, 0, 0, 0))
+    assert tool.model.name == "ur10e" and tool.tcp[2] == 0.1
+    np.testing.assert_array_equal(tool.positions_m, good_path.positions_m)
+    assert not np.allclose(tool.joints, good_path.joints)
+    limits = RobotLimits(contact_speed_m_s=0.03)
+    files = export_path(tool, tmp_path / "p.script", "urscript", "my path!", limits)
+    assert files == [tmp_path / "p.script"]
+    assert files[0].read_text() == urscript_program(tool, "my path!", limits=limits)
+    assert "def my_path_():" in files[0].read_text()
+    (j,) = export_path(tool, tmp_path / "p.json", "json", limits=limits)
+    back = load_robot_path(j)
+    np.testing.assert_allclose(back.positions_m, tool.positions_m, atol=1e-9)
+    bad = with_robot(Nudge((5,), "normal", 0.02).apply(good_path))
+    with pytest.raises(PathCheckError):
+        export_path(bad, tmp_path / "bad.script")
+    assert not (tmp_path / "bad.script").exists()

@@ -110,3 +110,23 @@ def test_path_ik_is_continuous_and_near_the_seed():
     got, ok, branch = solve_path_ik(model, forward_kinematics(model, q), q0 + 0.05)
     assert ok.all() and 0 <= branch < 8
     np.testing.assert_allclose(got, q, atol=1e-7)
+
+
+def test_arm_points_end_at_the_flange_and_the_tcp():
+    from thermoteach_app.core.robot.arm_geometry import ARM_POINTS, arm_points
+    from thermoteach_app.core.robot.interpolate import tcp_matrix
+    from thermoteach_app.core.robot.kinematics import forward_kinematics, get_model
+
+    m = get_model("ur5e")
+    q = np.array([0.3, -1.2, 1.4, -1.7, -1.5, 0.2])
+    tcp = np.array([0.0, 0.0, 0.15, 0.0, 0.0, 0.0])
+    pts = arm_points(m, q, tcp)
+    assert pts.shape == (len(ARM_POINTS), 3)
+    flange = forward_kinematics(m, q)
+    np.testing.assert_allclose(pts[6], flange[:3, 3], atol=1e-12)
+    np.testing.assert_allclose(pts[7], (flange @ tcp_matrix(tcp))[:3, 3], atol=1e-12)
+    np.testing.assert_allclose(pts[0], 0.0)
+    np.testing.assert_allclose(pts[1], [0, 0, m.d[0]], atol=1e-12)
+    # upper arm and forearm drawn parallel to the DH links, at the shoulder offset
+    assert np.linalg.norm(pts[3] - pts[2]) == pytest.approx(abs(m.a[1]))
+    assert np.linalg.norm(pts[4] - pts[3]) == pytest.approx(abs(m.a[2]))
