@@ -55,11 +55,11 @@ class TcpEditor(QWidget):
             box.setObjectName(f"tcp_{name}")
             if i < 3:
                 box.setRange(-1000.0, 1000.0)
-                box.setDecimals(1)
+                box.setDecimals(3)
                 box.setSuffix(" mm")
             else:
                 box.setRange(-360.0, 360.0)
-                box.setDecimals(2)
+                box.setDecimals(4)
                 box.setSuffix("\N{DEGREE SIGN}")
             box.setPrefix(f"{name} ")
             box.valueChanged.connect(self.changed.emit)
