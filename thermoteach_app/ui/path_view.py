@@ -314,11 +314,23 @@ class PathView3D(QWidget):
         self._render()
 
     def reset_camera(self) -> None:
-        """Frame the take from the operator's usual side (in front of the part, above it)."""
+        """Frame the take from the operator's usual side (in front of the part, above it).
+
+        With the arm shown the camera looks at the side of the line from the robot's base to
+        the part, so that the arm's links and the part are seen side by side.
+        """
+        arm = bool(self.arm_actor.visibility)
+        view = (0.3, -1.0, 1.2)
+        if arm:
+            wp = self._path_arrays()[0]
+            centre = wp.mean(axis=0) if len(wp) else np.zeros(3)
+            d = centre[:2] / max(float(np.linalg.norm(centre[:2])), 1e-9)
+            # from the side of the base-to-part line, a little beyond the part: the arm's silhouette
+            view = (0.35 * float(d[0]) + float(d[1]), 0.35 * float(d[1]) - float(d[0]), 0.45)
         self.plotter.reset_camera()
-        self.plotter.view_vector((0.3, -1.0, 1.2), viewup=(0.0, 0.0, 1.0))
+        self.plotter.view_vector(view, viewup=(0.0, 0.0, 1.0))
         self.plotter.reset_camera()
-        self.plotter.camera.zoom(1.3)
+        self.plotter.camera.zoom(1.1 if arm else 1.3)
 
     def _path_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """Waypoints (K, 3), their check (K,) and tool axes (K, 3) or None (no path, only a scene)."""
@@ -376,11 +388,16 @@ class PathView3D(QWidget):
 
     def set_layer(self, key: str, shown: bool) -> None:
         """Show or hide a layer (``object``, ``contacts``, ``path``, ``robot``) without touching its data."""
+        first_arm = key == "robot" and shown and not self.layers["robot"]
         self.layers[key] = bool(shown)
         box = self.layer_boxes.get(key)
         if box is not None and box.isChecked() != shown:
             box.setChecked(shown)
         self.refresh(reset_camera=False)
+        if first_arm and self.arm_actor.visibility:
+            # the arm is far larger than the part: frame both, from the operator's side
+            self.reset_camera()
+            self._render()
 
     def waypoint_colours(self) -> np.ndarray:
         """(K, 3) uint8 colour of each waypoint as drawn."""
