@@ -5,7 +5,9 @@
 Drives the real main window on the simulated cell, as a technician would: the Calibrate step,
 the live Teach step (heat trace in "trace" range, and the same frame in the old whole-frame
 range for comparison), a take being recorded (a zigzag performed by the simulated finger), its
-processing, the Edit step with the 3D view and the checked path, and the Run step. Settings and
+processing, the Edit step with the 3D view, the checked path and a failing waypoint selected,
+the robot playback, the export dialog (refused while waypoints fail; then after the failing
+waypoints are deleted) and the Run step with the simulated arm moving. Settings and
 sessions go to a temporary folder: the user's are never touched.
 """
 
@@ -133,9 +135,54 @@ def main() -> int:
     if results[0] is None:
         raise SystemExit(f"screenshots: processing failed: {window.last_error}")
     pause(1.0)
+    page, edit = window.edit_page, window.path_edit
+    if edit is not None and page.failure_list.count():
+        # the editor with a failing waypoint selected: its reason in the list, the marker in 3D
+        page.failure_list.setCurrentRow(0)
+        pause(0.5)
     shot(window, "app-edit.png")
+
+    # robot playback: the arm from its DH parameters, posed along the timed trajectory
+    if edit is not None:
+        page.playback.seek(0.55 * page.playback.duration_s)
+        pause(0.5)
+        shot(window, "app-playback.png")
+        page.view.set_layer("robot", False)
+        page.view.reset_camera()
+
+    # export: the dialog for the path as it is (refused while waypoints fail), then repaired
+    window.set_robot_settings(
+        window.robot_settings.__class__(tcp=(0.0, 0.0, 0.12, 0.0, 0.0, 0.0), contact_speed_mm_s=40.0)
+    )
+    dialog = window.open_export_dialog()
+    if dialog is not None:
+        dialog.name_edit.setText("glue pass 1")
+        shot(dialog, "app-export-refused.png" if not dialog.save_button.isEnabled() else "app-export.png")
+        dialog.reject()
+        if edit is not None and not edit.report.ok:
+            # the technician deletes the failing corner waypoints (one undo step) and exports
+            edit.select(edit.report.failing_indices)
+            page.run_tool("delete")
+            pause(0.3)
+            if edit.report.ok:
+                dialog = window.open_export_dialog()
+                dialog.name_edit.setText("glue pass 1")
+                shot(dialog, "app-export.png")
+                dialog.reject()
+            else:
+                print(f"screenshots: after deleting the failing waypoints: {edit.report.summary()}")
     window.tabs.setCurrentWidget(window.run_page)
-    shot(window, "app-run.png")
+    pause(0.5)
+    if window.run_page.run_button.isEnabled():
+        # the simulated UR runs the path (first run at 25 %); the shot is taken mid-run
+        window.run_page.start_run()
+        wait(lambda: window.run_page.state == "moving" and window.run_page._last_state is not None, 60, "the run")
+        pause(3.0)
+        shot(window, "app-run.png")
+        window.run_page.stop()
+        wait(lambda: not window.run_page.is_running, 30, "the stop")
+    else:
+        shot(window, "app-run.png")
     window.close()
     session.close()
     print(f"session folder: {window.teach_session.folder}")

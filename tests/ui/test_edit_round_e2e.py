@@ -60,6 +60,7 @@ def test_take_pick_nudge_undo_redo_export(qtbot, make_window, dialogs, tmp_path)
     np.testing.assert_allclose(edit.path.positions_m[i] - planned.positions_m[i], 0.5e-3 * across, atol=1e-9)
     nudged = edit.path
     session = window.teach_session
+    qtbot.waitUntil(lambda: not window.autosaver.busy, timeout=10000)  # saved on a worker thread
     np.testing.assert_allclose(load_robot_path(session.robot_path_file).positions_m, nudged.positions_m, atol=1e-9)
     assert page.undo_stack.count() == 1
 
@@ -69,6 +70,7 @@ def test_take_pick_nudge_undo_redo_export(qtbot, make_window, dialogs, tmp_path)
     qtbot.waitUntil(lambda: window.isActiveWindow() and target.hasFocus(), timeout=5000)
     qtbot.keyClick(target, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
     np.testing.assert_array_equal(edit.path.positions_m, planned.positions_m)
+    qtbot.waitUntil(lambda: not window.autosaver.busy, timeout=10000)
     np.testing.assert_allclose(load_robot_path(session.robot_path_file).positions_m, planned.positions_m, atol=1e-9)
     qtbot.keyClick(
         target, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.ShiftModifier

@@ -180,3 +180,23 @@ def test_robot_settings_are_saved_and_never_default_to_a_tcp(qtbot):
     np.testing.assert_allclose(got.tcp, r.tcp, atol=1e-5)
     dialog.tcp_edit.set_tcp(None)
     assert dialog.robot().tcp is None  # all zero is "not set"
+
+
+def test_autosave_runs_off_the_gui_thread_coalesced_and_flushes(qtbot, path, tmp_path):
+    from thermoteach_app.ui.autosave import AutosaveWorker
+
+    session = TeachSession.create(tmp_path)
+    edit = PathEditSession(path, session=session)
+    saver = AutosaveWorker(edit)
+    assert not edit.autosave
+    edit.select([4])
+    for _ in range(5):  # a burst of edits: one save runs, the rest are saved together after it
+        edit.execute(edit.nudge_command("path", 1))
+    assert saver.busy
+    qtbot.waitUntil(lambda: not saver.busy, timeout=10000)
+    assert 1 <= edit.saves <= 2 and not edit.dirty
+    np.testing.assert_allclose(load_robot_path(session.robot_path_file).positions_m, edit.path.positions_m, atol=1e-9)
+    edit.execute(edit.nudge_command("path", 1))
+    saver.flush()  # the window closes: nothing left unsaved, no thread left running
+    assert not saver.busy and not edit.dirty
+    np.testing.assert_allclose(load_robot_path(session.robot_path_file).positions_m, edit.path.positions_m, atol=1e-9)

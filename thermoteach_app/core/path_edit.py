@@ -71,6 +71,10 @@ class PathEditSession:
         Thresholds of the checks.
     step_m:
         Nudge step (m), 0.5 mm by default.
+    autosave:
+        Save after every change here (True), or leave it to the caller, who calls
+        :meth:`save` (a UI saves on a worker thread: writing the JSON takes 50-100 ms, longer
+        than an edit may keep the window busy); ``dirty`` tells that the file is behind.
 
     Edits that make waypoints fail are let through (the waypoints turn red, export and run
     refuse the path until it passes again): an operator repairing a path may pass through a
@@ -86,8 +90,12 @@ class PathEditSession:
         session: Any = None,
         check_config: CheckConfig = DEFAULT_CHECKS,
         step_m: float = DEFAULT_STEP_M,
+        autosave: bool = True,
     ) -> None:
         self.editor = PathEditor(path, check_config, refuse_failing=False)
+        self.autosave = autosave
+        #: The path changed since the last save.
+        self.dirty = False
         self.session = session
         self.check_config = check_config
         self.step_m = float(step_m)
@@ -207,19 +215,29 @@ class PathEditSession:
 
     def _after_change(self, selection: tuple[int, ...]) -> None:
         n = len(self.path)
-        self._autosave()
+        s = self.session
+        if s is not None:
+            s.robot_path, s.check_report = self.path, self.report
+            self.dirty = True
+            if self.autosave:
+                self.save()
         self.changed.emit(self.path, self.report)
         self._set_selection(tuple(i for i in selection if i < n))
 
-    def _autosave(self) -> None:
+    def save(self, path: RobotPath | None = None) -> str | None:
+        """Save ``path`` (default: the current one) into the session atomically; returns the problem or None.
+
+        Safe to call from a worker thread with a path taken in the GUI thread (paths are
+        immutable). A failed save leaves the previous file as it was.
+        """
         s = self.session
         if s is None:
-            return
+            return None
         from thermoteach_app.core.robot.pathjson import save_robot_path
 
-        s.robot_path, s.check_report = self.path, self.report
+        target = self.path if path is None else path
         try:
-            save_robot_path(s.robot_path_file, self.path)
+            save_robot_path(s.robot_path_file, target)
         except (ValueError, OSError) as exc:
             self.save_problem = (
                 f"edited path not saved ({exc}); {s.robot_path_file.name} keeps the last path that could be saved"
@@ -228,7 +246,12 @@ class PathEditSession:
         else:
             self.save_problem = None
             self.saves += 1
+        if target is self.path:
+            self.dirty = False
+        return self.save_problem
 
+    def _autosave(self) -> None:
+        self.save()
 
 def with_robot(path: RobotPath, model: Any = None, tcp: Any = None) -> RobotPath:
     """The same TCP path for another arm or tool: the joints solved again (new IK branch).

@@ -46,6 +46,7 @@ from thermoteach_app.core.teach_session import TeachSession
 from thermoteach_app.core.thermal_display import ThermalDisplay, ThermalRange
 from thermoteach_app.errors import ThermoTeachError
 from thermoteach_app.ui import settings as app_settings
+from thermoteach_app.ui.autosave import AutosaveWorker
 from thermoteach_app.ui.binding import bind, unbind
 from thermoteach_app.ui.calibrate_page import CalibratePage
 from thermoteach_app.ui.edit_page import EditPage
@@ -143,8 +144,9 @@ class MainWindow(QMainWindow):
         self.processing = processing or ProcessingConfig()
         self.teach_session: TeachSession | None = None
         self.edit_model = EditModel()
-        #: The take's robot path under edit (None before a take).
+        #: The take's robot path under edit (None before a take), and its autosave.
         self.path_edit: PathEditSession | None = None
+        self.autosaver: AutosaveWorker | None = None
         self.status_model = status or CellStatus()
         if self.status_model.sessions_root is None or sessions_root is not None:
             self.status_model.sessions_root = sessions_root or app_settings.sessions_root(self.settings)
@@ -661,6 +663,12 @@ class MainWindow(QMainWindow):
                 # the taught tool poses, solved for the arm and tool of the robot settings
                 path = with_robot(path, robot.model, robot.tcp if robot.tcp_configured else None)
             edit = PathEditSession(path, session=self.teach_session)
+        if self.autosaver is not None:
+            self.autosaver.flush()
+            self.autosaver = None
+        if edit is not None:
+            self.autosaver = AutosaveWorker(edit, self)
+            self.autosaver.saved.connect(self._on_autosaved)
         self.path_edit = edit
         self.edit_page.set_edit(edit)
         self.run_page.set_edit(edit)
@@ -728,6 +736,9 @@ class MainWindow(QMainWindow):
         self.export_dialog = dialog
         dialog.open()
         return dialog
+
+    def _on_autosaved(self, problem: str | None) -> None:
+        self.edit_page.message_label.setText("" if problem is None else f"\N{WARNING SIGN} {problem}")
 
     def _on_exported(self, dialog: ExportDialog) -> None:
         files = ", ".join(str(f) for f in dialog.written)
@@ -855,6 +866,8 @@ class MainWindow(QMainWindow):
         task, self._task = self._task, None
         if task is not None:
             task.wait()
+        if self.autosaver is not None:
+            self.autosaver.flush()
         self._disconnect_session()
         super().closeEvent(event)
 
