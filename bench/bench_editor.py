@@ -7,21 +7,16 @@ the 3D view with 300k points redraws at 20 frames per second or more.
 
 * **Nudge**: the Edit page over a take with a 300k-point cloud and a 419-waypoint path (a
   0.4 m S stroke resampled at 1 mm); one Right-arrow nudge of one waypoint as the page does it
-  (core command -> IK of every waypoint -> checks -> autosave into a session -> the view's path
-  meshes updated in place -> render), timed from the call to the end of the render. Split:
-  the core's re-plan + re-check alone, the autosave alone, and the whole nudge.
-* Each is measured twice: in the view's own window under Xvfb (VTK's X/GLX render window),
-  and with the view's redraw sent to a twin: VTK's off-screen render window holding the very
-  same meshes (updated in place by the view), which is what the rendering itself costs. On
-  this machine the GLX route of Xvfb costs about a second per frame whatever is drawn (a bare
-  ``QtInteractor`` with one 300k-point mesh is as slow), so its figures measure the virtual
-  display, not the view.
-* **Redraw**: the same view orbiting its camera one degree per frame (render only), and with
-  the cloud's 300k points and temperatures replaced every frame (a new take, or a live cloud:
-  the arrays of the existing mesh, no actor rebuilt).
-
-On this machine Xvfb renders with Mesa's software rasterizer on the CPU (llvmpipe), so the
-redraw figures are a lower bound of what a desktop GPU gives.
+  (core command -> IK of every waypoint -> checks -> the view's path meshes updated in place ->
+  a render of the window), timed from the call to the end of the render; the autosave runs on
+  a worker thread as in the app. Also timed: the core alone (re-plan + re-check), the save
+  alone, and the nudge with the cloud hidden.
+* **Redraw**: the view orbiting its camera one degree per frame (the render window's own
+  ``Render``), against a same-process baseline: a bare 300k-point mesh in VTK's off-screen
+  window. The ratio (the view's cost over the bare mesh) stays comparable across machines and
+  loads; the frame rates themselves are this machine's: VTK renders in software here (Mesa
+  llvmpipe on 2 shared cores), and rasterizing 300k points takes seconds per frame under load,
+  whatever draws them. The 20 frames per second target needs a GPU (or a desktop's OpenGL).
 """
 
 from __future__ import annotations
@@ -47,8 +42,8 @@ def stats(times: list[float]) -> str:
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--points", type=int, default=300_000)
-    p.add_argument("--nudges", type=int, default=40)
-    p.add_argument("--frames", type=int, default=60)
+    p.add_argument("--nudges", type=int, default=8)
+    p.add_argument("--frames", type=int, default=5)
     args = p.parse_args()
     os.environ.setdefault("QT_QPA_PLATFORM", "xcb")
     from PySide6.QtCore import QCoreApplication
@@ -60,7 +55,7 @@ def main() -> int:
     from thermoteach_app.core.teach_session import TeachSession
     from thermoteach_app.ui.autosave import AutosaveWorker
     from thermoteach_app.ui.edit_page import EditPage
-    from thermoteach_app.ui.path_view import TEMPERATURE, PathView3D, _points
+    from thermoteach_app.ui.path_view import PathView3D
 
     app = QApplication([sys.argv[0]])
     path = s_stroke_path(n=80, length=0.4, spacing_m=0.001, chord_tolerance_m=None)
@@ -87,73 +82,63 @@ def main() -> int:
     core = PathEditSession(path)
     core.select([mid])
     t_core = []
-    for k in range(args.nudges):
+    for k in range(40):
         t0 = time.perf_counter()
         core.execute(core.nudge_command("path", 1 if k % 2 == 0 else -1))
         t_core.append(time.perf_counter() - t0)
     print(f"re-plan + re-check (core):           {stats(t_core)}")
     t_save = []
-    for _ in range(args.nudges):
+    for _ in range(20):
         t0 = time.perf_counter()
-        edit._autosave()
+        edit.save()
         t_save.append(time.perf_counter() - t0)
     print(f"autosave (robot_path.json, atomic):  {stats(t_save)}")
 
-    # the page's nudge: core, then the path meshes updated in place and a render; the autosave
-    # runs on a worker thread as in the app (AutosaveWorker)
+    # the page's nudge as the app does it: core, the path meshes updated in place, a render of
+    # the view's window; the autosave runs on a worker thread (AutosaveWorker)
     saver = AutosaveWorker(edit)
     edit.select([mid])
-    import pyvista as pv
+    ren_win = view.plotter.ren_win
 
-    twin = pv.Plotter(off_screen=True, window_size=(view.plotter.width(), view.plotter.height()))
-    # the same meshes (updated in place by the view) in VTK's off-screen window: what rendering
-    # itself costs, without this machine's X/GLX route
-    twin.set_background("#6b7080", top="#2e3138")
-    twin.add_mesh(view.cloud, scalars=TEMPERATURE, cmap="inferno", point_size=4)
-    twin.add_mesh(view.contacts, color="yellow", point_size=8, render_points_as_spheres=True)
-    twin.add_mesh(view.path_line, scalars="colour", rgb=True, line_width=6, render_lines_as_tubes=True)
-    twin.add_mesh(view.axes_mesh, color="white", line_width=2)
-    twin.add_mesh(view.waypoints, scalars="colour", rgb=True, point_size=7, render_points_as_spheres=True)
-    twin.camera_position = view.plotter.camera_position
-    twin.render()
-    on_screen = view.plotter.render
-    for label, render, nudges, frames in (
-        ("on-screen Xvfb window (GLX)", on_screen, max(3, args.nudges // 8), max(3, args.frames // 12)),
-        ("off-screen VTK window", twin.render, args.nudges, args.frames),
-    ):
-        view.plotter.render = render  # the view's own redraw goes there
-        cam = twin.camera if render is twin.render else view.plotter.camera
-        t_nudge = []
-        for k in range(nudges):
+    def nudges(n: int) -> list[float]:
+        out = []
+        for k in range(n):
             app.processEvents()
             t0 = time.perf_counter()
             page.nudge("path", 1 if k % 2 == 0 else -1)
-            t_nudge.append(time.perf_counter() - t0)
-        print(f"[{label}] nudge (core + meshes + redraw): {stats(t_nudge)}  [target 50 ms]")
+            out.append(time.perf_counter() - t0)
+        return out
+
+    print(f"nudge, whole (core + meshes + render):     {stats(nudges(args.nudges))}  [target 50 ms]")
+    view.set_layer("object", False)
+    print(f"nudge, the same without the 300k cloud:    {stats(nudges(args.nudges))}")
+    view.set_layer("object", True)
+
+    def fps(render, camera, frames: int) -> float:
         render()
         t0 = time.perf_counter()
         for _ in range(frames):
-            cam.Azimuth(1.0)
-            render()
-        orbit = frames / (time.perf_counter() - t0)
-        print(f"[{label}] redraw, camera orbit:        {orbit:7.1f} frames/s  [target 20]")
-        rng = np.random.default_rng(1)
-        base = take.scene.object_points_m
-        clouds = [base + rng.normal(0, 1e-4, base.shape) for _ in range(2)]
-        t0 = time.perf_counter()
-        for f in range(frames):
-            view.cloud.copy_from(_points(clouds[f % 2]))
-            view.cloud.point_data[TEMPERATURE] = take.scene.object_temperature_c
-            cam.Azimuth(1.0)
-            render()
-        update = frames / (time.perf_counter() - t0)
-        print(f"[{label}] redraw, new 300k arrays/frame:{update:7.1f} frames/s")
-    view.plotter.render = on_screen
+            camera.Azimuth(1.0)
+            render()  # the render window's own Render(): pyvista's render() may skip a frame
+        return frames / (time.perf_counter() - t0)
+
+    view_fps = fps(ren_win.Render, view.plotter.renderer.GetActiveCamera(), args.frames)
+    import pyvista as pv
+
+    base = pv.Plotter(off_screen=True, window_size=tuple(ren_win.GetSize()))
+    cloud = pv.PolyData(take.scene.object_points_m)
+    cloud["t"] = take.scene.object_temperature_c
+    base.add_mesh(cloud, scalars="t", point_size=4, show_scalar_bar=False)
+    base.camera_position = view.plotter.camera_position
+    base_fps = fps(base.ren_win.Render, base.renderer.GetActiveCamera(), args.frames)
+    base.close()
+    print(f"redraw of the view, camera orbit:          {view_fps:7.2f} frames/s  [target 20]")
+    print(f"baseline: one bare 300k-point mesh, VTK:   {base_fps:7.2f} frames/s (this machine's floor)")
+    print(f"the view's cost over the bare mesh:        {base_fps / view_fps:7.2f} x")
     while saver.busy:
         app.processEvents()
         time.sleep(0.01)
     saver.flush()
-    twin.close()
     page.disconnect_model()
     page.close()
     QCoreApplication.processEvents()
