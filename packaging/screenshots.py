@@ -30,6 +30,12 @@ def main() -> int:
     p.add_argument("--out", type=Path, default=REPO / "docs" / "images")
     p.add_argument("--scale", type=float, default=0.5, help="simulated 3D sensor / RGB resolution factor")
     p.add_argument("--stroke", default="zigzag")
+    p.add_argument(
+        "--session",
+        type=Path,
+        default=None,
+        help="render only the Edit, playback, export and Run screens, of this session folder (no new take)",
+    )
     args = p.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="thermoteach-shots-"))
     os.environ.setdefault("QT_QPA_PLATFORM", "xcb")
@@ -92,6 +98,14 @@ def main() -> int:
     window.open_source(lambda: open_simulated_cell(stroke="line", scale=args.scale), "simulated cell")
     wait(lambda: opened, 120, "the simulated cell")
 
+    if args.session is not None:
+        results = []
+        window.take_processed.connect(results.append)
+        if not window.open_session(args.session):
+            raise SystemExit(f"screenshots: cannot open {args.session}: {window.last_error}")
+        wait(lambda: results, 300, "the session")
+        return edit_screens(window, shot, pause, wait, session)
+
     # 1. Calibrate
     window.tabs.setCurrentWidget(window.calibrate_page)
     shot(window, "app-calibrate.png")
@@ -135,6 +149,11 @@ def main() -> int:
     if results[0] is None:
         raise SystemExit(f"screenshots: processing failed: {window.last_error}")
     pause(1.0)
+    return edit_screens(window, shot, pause, wait, session)
+
+
+def edit_screens(window, shot, pause, wait, session) -> int:
+    """The Edit step with a failing waypoint selected, the playback, the export dialog, the Run step."""
     page, edit = window.edit_page, window.path_edit
     if edit is not None and page.failure_list.count():
         # the editor with a failing waypoint selected: its reason in the list, the marker in 3D
@@ -160,9 +179,12 @@ def main() -> int:
         shot(dialog, "app-export-refused.png" if not dialog.save_button.isEnabled() else "app-export.png")
         dialog.reject()
         if edit is not None and not edit.report.ok:
-            # the technician deletes the failing corner waypoints (one undo step) and exports
-            edit.select(edit.report.failing_indices)
-            page.run_tool("delete")
+            # the technician splits each failing turn in two: a waypoint inserted before each
+            # failing one (halfway, its orientation slerped) halves the turn between them
+            for i in sorted(edit.report.failing_indices.tolist(), reverse=True):
+                if i > 0:
+                    edit.select([i - 1])
+                    page.run_tool("insert")
             pause(0.3)
             if edit.report.ok:
                 dialog = window.open_export_dialog()
@@ -170,7 +192,7 @@ def main() -> int:
                 shot(dialog, "app-export.png")
                 dialog.reject()
             else:
-                print(f"screenshots: after deleting the failing waypoints: {edit.report.summary()}")
+                print(f"screenshots: after the inserts the path still fails: {edit.report.summary()}")
     window.tabs.setCurrentWidget(window.run_page)
     pause(0.5)
     if window.run_page.run_button.isEnabled():

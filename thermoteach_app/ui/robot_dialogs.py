@@ -217,7 +217,8 @@ class ExportDialog(QDialog):
         layout = QVBoxLayout(self)
         layout.addLayout(form)
         layout.addWidget(self.check_label)
-        layout.addWidget(self.failure_list, 1)
+        layout.addWidget(self.failure_list, 10)
+        layout.addStretch(1)
         layout.addWidget(self.buttons)
         self.resize(760, 520)
         self._auto_file = True
@@ -268,6 +269,7 @@ class ExportDialog(QDialog):
             "\N{WARNING SIGN} The TCP is zero: the program drives the flange itself onto the part and replaces "
             "the controller's tool setting. Set the tool's TCP." if not any(tcp) else ""
         )
+        self.tcp_note.setVisible(bool(self.tcp_note.text()))
         self.candidate = with_robot(self.path, str(self.model_box.currentData()), tcp)
         report = self.candidate.check()
         self.failure_list.clear()

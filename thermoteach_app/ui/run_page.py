@@ -18,6 +18,7 @@ happened, and nothing is retried.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -43,6 +44,10 @@ from thermoteach_app.ui.binding import bind, unbind
 from thermoteach_app.ui.robot_dialogs import tcp_text
 from thermoteach_app.ui.settings import RobotSettings
 from thermoteach_app.ui.workers import TaskWorker
+
+#: Least time between two redraws of the arm during a run (s): states come at 50 Hz, and a
+#: slow (software) renderer must not let them pile up in the event queue.
+POSE_PERIOD_S = 0.04
 
 #: Run states shown on the page: state -> (text, style property).
 STATES = {
@@ -114,6 +119,7 @@ class RunPage(QWidget):
         self.state = "idle"
         self._task: TaskWorker | None = None
         self._last_state: Any = None
+        self._last_pose_s = 0.0
         self._runs_done: set[bytes] = set()
         self.show_dialogs = True
         title = QLabel("Run")
@@ -306,6 +312,7 @@ class RunPage(QWidget):
                 self.message_label.setText("run cancelled")
                 return False
         self._last_state = None
+        self._last_pose_s = 0.0
         n = len(path)
 
         def on_state(state: Any) -> None:  # the worker thread
@@ -360,10 +367,13 @@ class RunPage(QWidget):
         self._set_state("moving", f"waypoint {done} of {total - 1}")
         st = self._last_state
         set_pose = getattr(self.view, "set_arm_pose", None)
+        if time.monotonic() - self._last_pose_s < POSE_PERIOD_S:
+            return  # states queued while the arm was drawn are dropped, however fast they come
         if st is not None and callable(set_pose):
             q = st.joints_rad
             if all(math.isfinite(float(v)) for v in q):
                 set_pose(q)
+        self._last_pose_s = time.monotonic()  # after the redraw: a slow renderer never falls behind
 
     def _on_done(self, task: TaskWorker, status: str) -> None:
         if task is not self._task:
