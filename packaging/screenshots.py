@@ -5,7 +5,9 @@
 Drives the real main window on the simulated cell, as a technician would: the Calibrate step,
 the live Teach step (heat trace in "trace" range, and the same frame in the old whole-frame
 range for comparison), a take being recorded (a zigzag performed by the simulated finger), its
-processing, the Edit step with the 3D view and the checked path, and the Run step. Settings and
+processing, the Edit step with the 3D view, the checked path and a failing waypoint selected,
+the robot playback, the export dialog (refused while waypoints fail; then after the failing
+waypoints are deleted) and the Run step with the simulated arm moving. Settings and
 sessions go to a temporary folder: the user's are never touched.
 """
 
@@ -28,6 +30,12 @@ def main() -> int:
     p.add_argument("--out", type=Path, default=REPO / "docs" / "images")
     p.add_argument("--scale", type=float, default=0.5, help="simulated 3D sensor / RGB resolution factor")
     p.add_argument("--stroke", default="zigzag")
+    p.add_argument(
+        "--session",
+        type=Path,
+        default=None,
+        help="render only the Edit, playback, export and Run screens, of this session folder (no new take)",
+    )
     args = p.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="thermoteach-shots-"))
     os.environ.setdefault("QT_QPA_PLATFORM", "xcb")
@@ -90,6 +98,14 @@ def main() -> int:
     window.open_source(lambda: open_simulated_cell(stroke="line", scale=args.scale), "simulated cell")
     wait(lambda: opened, 120, "the simulated cell")
 
+    if args.session is not None:
+        results = []
+        window.take_processed.connect(results.append)
+        if not window.open_session(args.session):
+            raise SystemExit(f"screenshots: cannot open {args.session}: {window.last_error}")
+        wait(lambda: results, 300, "the session")
+        return edit_screens(window, shot, pause, wait, session)
+
     # 1. Calibrate
     window.tabs.setCurrentWidget(window.calibrate_page)
     shot(window, "app-calibrate.png")
@@ -133,9 +149,62 @@ def main() -> int:
     if results[0] is None:
         raise SystemExit(f"screenshots: processing failed: {window.last_error}")
     pause(1.0)
+    return edit_screens(window, shot, pause, wait, session)
+
+
+def edit_screens(window, shot, pause, wait, session) -> int:
+    """The Edit step with a failing waypoint selected, the playback, the export dialog, the Run step."""
+    page, edit = window.edit_page, window.path_edit
+    if edit is not None and page.failure_list.count():
+        # the editor with a failing waypoint selected: its reason in the list, the marker in 3D
+        page.failure_list.setCurrentRow(0)
+        pause(0.5)
     shot(window, "app-edit.png")
+
+    # robot playback: the arm from its DH parameters, posed along the timed trajectory
+    if edit is not None:
+        page.playback.seek(0.55 * page.playback.duration_s)
+        pause(0.5)
+        shot(window, "app-playback.png")
+        page.view.set_layer("robot", False)
+        page.view.reset_camera()
+
+    # export: the dialog for the path as it is (refused while waypoints fail), then repaired
+    window.set_robot_settings(
+        window.robot_settings.__class__(tcp=(0.0, 0.0, 0.12, 0.0, 0.0, 0.0), contact_speed_mm_s=40.0)
+    )
+    dialog = window.open_export_dialog()
+    if dialog is not None:
+        dialog.name_edit.setText("glue pass 1")
+        shot(dialog, "app-export-refused.png" if not dialog.save_button.isEnabled() else "app-export.png")
+        dialog.reject()
+        if edit is not None and not edit.report.ok:
+            # the technician splits each failing turn in two: a waypoint inserted before each
+            # failing one (halfway, its orientation slerped) halves the turn between them
+            for i in sorted(edit.report.failing_indices.tolist(), reverse=True):
+                if i > 0:
+                    edit.select([i - 1])
+                    page.run_tool("insert")
+            pause(0.3)
+            if edit.report.ok:
+                dialog = window.open_export_dialog()
+                dialog.name_edit.setText("glue pass 1")
+                shot(dialog, "app-export.png")
+                dialog.reject()
+            else:
+                print(f"screenshots: after the inserts the path still fails: {edit.report.summary()}")
     window.tabs.setCurrentWidget(window.run_page)
-    shot(window, "app-run.png")
+    pause(0.5)
+    if window.run_page.run_button.isEnabled():
+        # the simulated UR runs the path (first run at 25 %); the shot is taken mid-run
+        window.run_page.start_run()
+        wait(lambda: window.run_page.state == "moving" and window.run_page._last_state is not None, 60, "the run")
+        pause(3.0)
+        shot(window, "app-run.png")
+        window.run_page.stop()
+        wait(lambda: not window.run_page.is_running, 30, "the stop")
+    else:
+        shot(window, "app-run.png")
     window.close()
     session.close()
     print(f"session folder: {window.teach_session.folder}")
