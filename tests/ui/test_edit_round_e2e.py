@@ -28,8 +28,11 @@ def test_take_pick_nudge_undo_redo_export(qtbot, make_window, dialogs, tmp_path)
     window = make_window(LiveSession(None), sessions_root=tmp_path / "sessions", view_factory=PathView3D)
     window.resize(1400, 850)
     spec = small_cell_spec()
+    # the preview's factory makes a fresh cell, as the app's does: the window closes the
+    # preview's sensor when the take replaces it, and reopens the preview after the take
+    first = [spec]
     with qtbot.waitSignal(window.source_opened, timeout=60000):
-        window.open_source(lambda: spec, spec.description)
+        window.open_source(lambda: first.pop() if first else small_cell_spec(), spec.description)
     window.controls.stroke_box.setCurrentIndex(window.controls.stroke_box.findData("line"))
     window.controls.speed_box.setValue(50.0)
     qtbot.waitUntil(lambda: window.session.frames_published >= 1, timeout=30000)
@@ -97,6 +100,4 @@ def test_take_pick_nudge_undo_redo_export(qtbot, make_window, dialogs, tmp_path)
     exported = np.array([[float(v) for v in m.split(",")] for m in MOVE.findall(text)])
     np.testing.assert_allclose(exported, np.round(edit.path.pose_vectors[1:], 6), atol=1.5e-6)
     assert "exported urscript" in session.log_file.read_text()
-    # known, outside the editor: the preview's frame worker can read the take's cell after it
-    # was closed when the preview replaces it (reported to the lead); any other dialog fails
-    assert [d for d in dialogs if "the cell is closed" not in d[1]] == []
+    assert dialogs == []
