@@ -13,15 +13,16 @@ from thermoteach_app.core.teach_session import TeachSession
 def test_merge_last_folds_two_edits_into_one_undo_step(good_path):
     ed = PathEditor(good_path)
     p0 = ed.path
-    ed.execute(Nudge((4,), "path", 0.001))
-    ed.execute(Nudge((4,), "path", 0.001))
+    # three nudges of the editor's default step (0.5 mm): the waypoints here lie 3.1-5 mm apart
+    ed.execute(Nudge((4,), "path", 0.0005))
+    ed.execute(Nudge((4,), "path", 0.0005))
     ed.merge_last()
-    ed.execute(Nudge((4,), "path", 0.001))
+    ed.execute(Nudge((4,), "path", 0.0005))
     ed.merge_last()
     assert ed.undo_count == 1
     moved = ed.path
     np.testing.assert_allclose(
-        moved.positions_m[4] - p0.positions_m[4], 0.003 * nudge_directions(p0)["path"][4], atol=1e-6
+        moved.positions_m[4] - p0.positions_m[4], 0.0015 * nudge_directions(p0)["path"][4], atol=1e-6
     )
     assert ed.undo() is p0 and not ed.can_undo
     again = ed.redo()
