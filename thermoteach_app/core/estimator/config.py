@@ -140,6 +140,13 @@ class EstimatorConfig:
         the thermal camera's blur (1 px = 1.3 mm at 1 m) and the hand's edge carry its warmth
         onto them, which biased the ridge toward the hand by up to 1 mm where the hand trails
         over the trace. Default 3 mm (two thermal pixels); 0 keeps them.
+    surface_tolerance_m:
+        With depth pixels given: points of the deciding frame nearer to the sensor by more than
+        this than the object point their own depth pixel saw in the region's frame
+        (``surface_gate.py``) are left out of the region and of the Laplacian's support. A hand
+        point labelled object stands in front of the static surface and would pass as freshly
+        uncovered, warm surface. Default 1.5 mm, the touch gap (a finger nearer than that
+        touches) and the classical segmentation's own "raised" limit; 0 keeps them.
     min_candidate_points:
         Fewer candidate points than this: no contact for that frame (5).
     prior_sigma_m:
@@ -198,6 +205,15 @@ class EstimatorConfig:
         at the anchor (:func:`~thermoteach_app.core.estimator.pipeline.ridge_vertex`), robust to
         a region the hand still cuts on one side. Default 6 mm: about the contact patch's
         length, over which the ridge is straight. 0: the posterior point's offset.
+    heat_max_offset_m:
+        With ``fingertip`` anchors and ``heat_refines="lateral"``: a heat point farther than
+        this from its frame's anchor (across the track; anywhere while the finger rests) is not
+        that frame's trace, and the anchor is the contact point. The fingertip anchor lies within
+        0.3-0.7 mm of the contact and the finger heats the surface within its contact patch
+        (``footprint_radius_m``, 4 mm); beyond it the posterior's additive mixture (Eq. 1) lets
+        the likelihood's noise win where the prior is nil: at a stroke's first touch, whose trace
+        is a few hundredths of a kelvin warm, an ambient point 14 mm away won. Default 4 mm, the
+        footprint radius; 0 disables the bound.
     travel_chord_m:
         The direction of travel at frame j is the chord between the anchors before and after
         j that lie at least this far from anchor j. Default 3 mm: ten times the anchor's
@@ -267,6 +283,7 @@ class EstimatorConfig:
     footprint_radius_m: float = 0.004
     min_footprint_visible: float = 0.5
     hand_margin_m: float = 0.003
+    surface_tolerance_m: float = 0.0015
     min_candidate_points: int = 5
     prior_sigma_m: float | None = None
     prior_weight: float = 0.4
@@ -280,6 +297,7 @@ class EstimatorConfig:
     cooling_weight: float = 1.0
     refine_radius_m: float = 0.004
     heat_refines: str = "lateral"
+    heat_max_offset_m: float = 0.004
     travel_chord_m: float = 0.003
     lateral_slab_m: float = 0.006
     smooth_track: bool = True
@@ -346,6 +364,8 @@ class EstimatorConfig:
             "min_footprint_visible",
             "lateral_slab_m",
             "hand_margin_m",
+            "surface_tolerance_m",
+            "heat_max_offset_m",
             "analysis_spacing_m",
             "pair_min_distance_m",
             "prior_weight",

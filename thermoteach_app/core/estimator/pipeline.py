@@ -60,6 +60,12 @@ from thermoteach_app.core.estimator.regions import (
     region_stencil,
     surface_normal,
 )
+from thermoteach_app.core.estimator.surface_gate import (
+    PixelDepths,
+    depth_test,
+    off_surface,
+    reference_surface,
+)
 
 
 @dataclass(frozen=True)
@@ -117,6 +123,26 @@ class _FrameState:
     travel: NDArray[np.float64] | None = None
 
     density: float | None = None
+    #: the depth pixel of each of ``sphere_points`` (None: not given), and their ranges by
+    #: pixel, built once (``surface_gate``)
+    sphere_pixels: NDArray[np.int64] | None = None
+    pixel_depths: PixelDepths | None = None
+
+    surface: Any = None
+    surface_fitted: bool = False
+
+    def reference_surface(self) -> Any:
+        """A robust quadratic fitted to ``sphere_points`` (None when too few), fitted once."""
+        if not self.surface_fitted:
+            self.surface = reference_surface(self.sphere_points)
+            self.surface_fitted = True
+        return self.surface
+
+    def depths(self) -> PixelDepths | None:
+        """``sphere_points`` by depth pixel (None without pixels)."""
+        if self.pixel_depths is None and self.sphere_pixels is not None:
+            self.pixel_depths = PixelDepths.of(self.sphere_points, self.sphere_pixels)
+        return self.pixel_depths
 
     def sphere_tree(self) -> Any:
         """The k-d tree of ``sphere_points``, built once."""
@@ -494,7 +520,15 @@ class ContactEstimator:
                     out.append(cp)
         if anchor is not None:
             idx = sphere_indices(obj, anchor.position, cfg.neighbourhood_radius_m)
-            self._history.append(_FrameState(frame_index, float(time_s), anchor, obj[idx]))
+            self._history.append(
+                _FrameState(
+                    frame_index,
+                    float(time_s),
+                    anchor,
+                    obj[idx],
+                    sphere_pixels=None if pix is None else pix[idx],
+                )
+            )
         return out
 
     def _follow_hidden(
@@ -743,7 +777,11 @@ class ContactEstimator:
         return ContactPoint(index, float(time_s), anchor.position.copy(), n, conf, index)
 
     def _region(
-        self, prev: _FrameState, obj: NDArray[np.float64], hand: NDArray[np.float64] | None = None
+        self,
+        prev: _FrameState,
+        obj: NDArray[np.float64],
+        hand: NDArray[np.float64] | None = None,
+        pix: NDArray[np.int64] | None = None,
     ) -> tuple[NDArray[np.intp], NDArray[np.intp], float] | None:
         """Local cloud indices (region plus Laplacian margin), region positions in it, and r_c."""
         cfg = self.config
@@ -761,6 +799,19 @@ class ContactEstimator:
             # a cloud denser than the analysis spacing (the sensor's full resolution): thin it
             local = local[voxel_subsample(obj[local], cfg.analysis_spacing_m)]
             density = min(density, 1.0 / cfg.analysis_spacing_m**2)
+        if cfg.surface_tolerance_m > 0 and len(local):
+            # hand points labelled object stand in front of the (static) surface that their
+            # pixel saw at frame j: no point of frame j hid them, so they would pass as
+            # uncovered, warm surface (and bend the Laplacian of their neighbours). Frame j
+            # may have mislabelled points too (its pixel's reference then is the hand): the
+            # surface fitted to frame j's points is a second test (not for a predicted frame,
+            # whose neighbourhood may hold the lost fingertip itself)
+            front, _ = depth_test(
+                obj[local], None if pix is None else pix[local], prev.depths(), cfg.surface_tolerance_m
+            )
+            if not prev.predicted:
+                front |= off_surface(obj[local], prev.reference_surface(), cfg.surface_tolerance_m)
+            local = local[~front]
         if len(local) == 0:
             return None
         mask = candidate_mask(
@@ -823,7 +874,7 @@ class ContactEstimator:
         too little of the anchor's footprint visible.
         """
         cfg = self.config
-        found = self._region(prev, obj, hand)
+        found = self._region(prev, obj, hand, pix)
         if found is None:
             return False, None
         local, region, r_c = found
@@ -962,10 +1013,11 @@ class ContactEstimator:
         offset is kept.
         """
         cfg = self.config
+        a = prev.anchor.position
+        bound = cfg.heat_max_offset_m if cfg.anchor_method == "fingertip" else 0.0
         travel = self._travel_direction(prev)
         if travel is None:
-            return pos
-        a = prev.anchor.position
+            return a.copy() if 0 < bound < float(np.linalg.norm(pos - a)) else pos
         n = prev.anchor.normal
         if n is None:
             n = surface_normal(prev.sphere_points, a, cfg.normal_radius_m)
@@ -987,6 +1039,8 @@ class ContactEstimator:
             )
             if vertex is not None:
                 offset = vertex
+        if 0 < bound < abs(offset):
+            offset = 0.0  # the heat point lies beyond the finger's contact patch: not its trace
         return a + offset * lateral
 
     def _sample_pending(
