@@ -83,7 +83,15 @@ class PlaybackBar(QWidget):
 
     @property
     def time_s(self) -> float:
-        return self.slider.value() / TICKS_PER_S
+        """The slider's time (s).
+
+        Its last tick is the trajectory's end exactly: the ticks are 10 ms, the duration is not
+        a whole number of them.
+        """
+        value = self.slider.value()
+        if self._trajectory is not None and value >= self.slider.maximum():
+            return float(self._trajectory.duration_s)
+        return value / TICKS_PER_S
 
     def invalidate(self) -> None:
         """The path changed: drop the trajectory (recomputed when next needed) and rewind."""
@@ -117,7 +125,10 @@ class PlaybackBar(QWidget):
         """Put the arm at time ``t_s`` of the trajectory (clamped)."""
         if self.trajectory is None:
             return
-        self.slider.setValue(int(round(np.clip(t_s, 0.0, self.duration_s) * TICKS_PER_S)))
+        if t_s >= self.duration_s:
+            self.slider.setValue(self.slider.maximum())  # the end itself, not the nearest tick
+        else:
+            self.slider.setValue(int(round(max(t_s, 0.0) * TICKS_PER_S)))
         self._emit()
 
     def _on_slider(self, value: int) -> None:
