@@ -156,7 +156,9 @@ def test_a_recording_without_any_touch_exits_1_with_its_reason(tmp_path, capsys)
     assert main(["process", str(rec), "--quiet", "--out", str(out)]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1
-    assert err[0].startswith(f"thermoteach process: {rec}: the hand never touched the object")
+    # the fingertip is 20 mm or more above the plate: no fingertip is fitted that far from it
+    assert err[0].startswith(f"thermoteach process: {rec}: no fingertip could be fitted near the object")
+    assert "0 with a fingertip" in err[0]
     assert "with a hand" in err[0] and "0 with a touch" in err[0]
     assert len(load_contact_path(out)) == 0
 

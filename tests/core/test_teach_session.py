@@ -82,6 +82,8 @@ def test_too_few_contact_points_is_a_problem_not_a_crash(tmp_path):
     assert choose_segmentation(rec) == "classical"  # the fake's truth has no labels
     result = process_take(session)
     assert result.robot_path is None and "a robot path needs at least 2" in result.problem
+    # with the estimator's reason, as process prints it (the counts of frames)
+    assert "frames with a hand" in result.problem or "no hand was seen" in result.problem
     reopened = TeachSession.open(session.folder)
     assert reopened.contact_path is not None and reopened.robot_path is None
     path, report, problem = plan_and_check(reopened.contact_path)

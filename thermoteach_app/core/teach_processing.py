@@ -177,15 +177,16 @@ def plan_and_check(
     """(robot path, check report, None), or (None, None, why) when no path can be planned."""
     from thermoteach_app.core.robot.planner import DEFAULT_PLAN, plan_from_contact_path
 
+    from thermoteach_app.core.estimator.source import shortfall_reason
+
     cfg = config or ProcessingConfig()
     if len(contact) < 2:
+        # the estimator's own account of where the frames were lost, as process prints it
+        why = shortfall_reason(contact) or "was the finger on the object while recording?"
         return (
             None,
             None,
-            (
-                f"the estimator found {len(contact)} contact point(s); a robot path needs at least 2 "
-                "(was the finger on the object while recording?)"
-            ),
+            f"the estimator found {len(contact)} contact point(s); a robot path needs at least 2: {why}",
         )
     try:
         path = plan_from_contact_path(contact, cfg.robot_model, cfg.plan or DEFAULT_PLAN)

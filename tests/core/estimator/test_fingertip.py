@@ -125,6 +125,9 @@ def test_hover_of_5_mm_is_measured_and_refused(view_deg):
     est = ContactEstimator(EstimatorConfig(method="anchor"))
     temps = np.full(len(obj), 22.0)
     assert est.step(0, 0.0, obj, temps, hand) == []
+    # and says how far above the fingertip stayed, for process's one-line reason
+    assert est.stats.frames_with_fingertip == 1 and est.stats.frames_with_touch == 0
+    assert est.stats.lowest_gap_m == pytest.approx(0.005, abs=0.0008)
 
 
 def test_touch_seen_straight_from_above_gives_a_contact_point():

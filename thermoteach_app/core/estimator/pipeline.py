@@ -180,6 +180,14 @@ class EstimatorStats:
         Frames with hand points.
     frames_with_touch:
         Frames with an anchor (the hand touched the object).
+    frames_with_fingertip:
+        Frames with a hand in which a fingertip could be fitted over the surface (touching or
+        not; anchor method ``fingertip``). Zero with hand frames means the 3D sensor never saw
+        the finger's tip: hidden behind the hand, or in the depth's shadow.
+    lowest_gap_m:
+        The smallest gap between a fitted fingertip and the surface over the recording,
+        metres (None before any fingertip was fitted): what a hover or a too-light touch
+        came to.
     regions_paired:
         Touch frames paired with a later frame (the finger moved ``pair_min_distance_m`` on,
         or lifted).
@@ -207,6 +215,8 @@ class EstimatorStats:
     frames: int = 0
     frames_with_hand: int = 0
     frames_with_touch: int = 0
+    frames_with_fingertip: int = 0
+    lowest_gap_m: float | None = None
     regions_paired: int = 0
     regions_decided: int = 0
     regions_retried: int = 0
@@ -217,8 +227,8 @@ class EstimatorStats:
     hidden_confirmed: int = 0
     points: int = 0
 
-    def to_dict(self) -> dict[str, int]:
-        """The counters as a dict."""
+    def to_dict(self) -> dict[str, int | float | None]:
+        """The counters as a dict (JSON-ready: ``lowest_gap_m`` is a float or None)."""
         return dataclasses.asdict(self)
 
 
@@ -729,6 +739,10 @@ class ContactEstimator:
             if tip is None:
                 tip = find_fingertip(obj, hand, radius_bounds_m=cfg.finger_radius_bounds_m)
             self._verdict = "none" if len(hand) == 0 else "unseen" if tip is None else "hover"
+            if tip is not None and len(hand) > 0:
+                self.stats.frames_with_fingertip += 1
+                low = self.stats.lowest_gap_m
+                self.stats.lowest_gap_m = float(tip.gap_m) if low is None else min(low, float(tip.gap_m))
             if tip is None or not tip.gap_m < cfg.touch_gap_m:
                 return None
             self._verdict = "touch"

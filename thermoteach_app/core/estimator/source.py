@@ -175,16 +175,31 @@ def shortfall_reason(path: ContactPath) -> str | None:
     if len(path) > 0 and len(path) >= 0.5 * touch:
         return None
     counts = (
-        f"{st.get('frames', 0)} frames, {st.get('frames_with_hand', 0)} with a hand, {touch} with a touch, "
+        f"{st.get('frames', 0)} frames, {st.get('frames_with_hand', 0)} with a hand, "
+        f"{st.get('frames_with_fingertip', 0)} with a fingertip, {touch} with a touch, "
         f"{st.get('regions_paired', 0)} regions paired, {st.get('regions_decided', 0)} decided, "
         f"{st.get('regions_expired', 0)} given up with the spot hidden"
     )
     if st.get("frames_with_hand", 0) == 0:
         why = "no hand was seen (segmentation found no hand points)"
     elif touch == 0:
-        why = (
-            "the hand never touched the object (no fitted fingertip came within the touch gap of the surface)"
+        est = path.parameters.get("estimator")
+        gap = est.get("touch_gap_m") if isinstance(est, dict) else None
+        limit = (
+            f" (a touch is a gap under {1e3 * float(gap):.1f} mm)" if isinstance(gap, (int, float)) else ""
         )
+        low = st.get("lowest_gap_m")
+        if low is not None:
+            why = (
+                "the hand never touched the object: the fitted fingertip stayed at least "
+                f"{1e3 * float(low):.1f} mm above the surface{limit}"
+            )
+        else:
+            why = (
+                f"no fingertip could be fitted near the object in any of the {st.get('frames_with_hand', 0)} "
+                "frames with a hand (a hover well above it, or a finger that touched where the 3D sensor "
+                "did not see its tip: hidden behind the hand or in the depth's shadow)"
+            )
     elif st.get("regions_paired", 0) == 0:
         why = "the finger never moved far enough from where it touched for the heat trace to be seen"
     else:

@@ -1,0 +1,64 @@
+"""The one-line reason process gives when a recording yields no or few contact points."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from thermoteach_app.core.contact_path import ContactPath
+from thermoteach_app.core.estimator import EstimatorConfig
+from thermoteach_app.core.estimator.pipeline import EstimatorStats
+from thermoteach_app.core.estimator.source import shortfall_reason
+from thermoteach_app.core.frames import BASE, SENSOR
+from thermoteach_app.core.geometry import Transform
+
+
+def _empty_path(stats: EstimatorStats, n_points: int = 0) -> ContactPath:
+    return ContactPath(
+        times_s=np.arange(n_points, dtype=np.float64),
+        positions_sensor_m=np.zeros((n_points, 3)),
+        normals_sensor=np.tile([0.0, 0.0, -1.0], (n_points, 1)),
+        confidence=np.ones(n_points),
+        frame_indices=np.arange(n_points, dtype=np.int64),
+        T_base_sensor=Transform.identity(SENSOR, BASE),
+        recording=None,
+        method="divergence",
+        parameters={"estimator": EstimatorConfig().to_dict(), "estimator_stats": stats.to_dict()},
+        gaps=[],
+    )
+
+
+def test_a_hover_says_how_far_above_the_fingertip_stayed():
+    st = EstimatorStats(frames=50, frames_with_hand=40, frames_with_fingertip=30, lowest_gap_m=0.0051)
+    reason = shortfall_reason(_empty_path(st))
+    gap_mm = 1e3 * EstimatorConfig().touch_gap_m
+    assert reason.startswith(
+        f"the hand never touched the object: the fitted fingertip stayed at least 5.1 mm above the surface "
+        f"(a touch is a gap under {gap_mm:.1f} mm): 50 frames, 40 with a hand, 30 with a fingertip, 0 with a touch"
+    )
+
+
+def test_a_fingertip_never_fitted_is_named_as_such():
+    st = EstimatorStats(frames=50, frames_with_hand=40)
+    reason = shortfall_reason(_empty_path(st))
+    assert reason.startswith(
+        "no fingertip could be fitted near the object in any of the 40 frames with a hand"
+    )
+    assert "hidden behind the hand or in the depth's shadow" in reason
+
+
+@pytest.mark.parametrize(
+    ("points", "expected"), [(10, None), (4, "only 4 contact points for 10 frames with a touch")]
+)
+def test_few_points_against_touching_frames(points, expected):
+    st = EstimatorStats(
+        frames=50,
+        frames_with_hand=40,
+        frames_with_fingertip=20,
+        frames_with_touch=10,
+        regions_paired=10,
+        regions_decided=4,
+        lowest_gap_m=0.0,
+    )
+    reason = shortfall_reason(_empty_path(st, points))
+    assert reason == expected if expected is None else reason.startswith(expected)
