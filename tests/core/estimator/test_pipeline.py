@@ -344,15 +344,17 @@ def _lifted_trace_temperature(
     return 22.0 + amp * np.exp(-(y**2) / (2 * sigma**2))
 
 
-def test_a_fingertip_hidden_by_the_hand_is_followed_and_confirmed_by_the_heat():
-    # the finger slides along +x at 30 mm/s; in frames 10-14 the knuckles hide it and the spot
-    # from the sensor (no fingertip points, no object points around it), it lifts after frame
-    # 14 while still hidden (frames 15-19), then the hand leaves: the trace ends at frame 14
+def _hidden_finger_frames(first_frame: int = 0):
+    """The finger slides along +x at 30 mm/s (10 Hz) from frame ``first_frame``; in frames
+    10-14 the knuckles hide it and the spot from the sensor (no fingertip points, no object
+    points around it), it lifts after frame 14 while still hidden (frames 15-19), then the
+    hand leaves: the trace ends at frame 14. Returns (frames, true finger x per touch frame)."""
     rng = np.random.default_rng(6)
     lift_x = -0.03 + 0.003 * 14
+    start_x = -0.03 + 0.003 * first_frame
     knuckles = capsule_finger_points((0.0, 0.0), gap_m=0.04, spacing_m=0.001)
     frames, truth_x = [], {}
-    for i in range(30):
+    for i in range(first_frame, 30):
         fx = -0.03 + 0.003 * i
         obj = plane_points(0.06, 0.0008, jitter_m=0.0001, seed=i)
         if i < 10:
@@ -366,7 +368,15 @@ def test_a_fingertip_hidden_by_the_hand_is_followed_and_confirmed_by_the_heat():
         if i < 15:
             truth_x[i] = fx
         t = _lifted_trace_temperature(obj, fx, min(fx, lift_x)) + rng.normal(0.0, 0.03, len(obj))
+        t[obj[:, 0] < start_x - 0.004] = 22.0 + rng.normal(
+            0.0, 0.03, np.count_nonzero(obj[:, 0] < start_x - 0.004)
+        )
         frames.append((i, i / 10.0, obj, t, hand))
+    return frames, truth_x
+
+
+def test_a_fingertip_hidden_by_the_hand_is_followed_and_confirmed_by_the_heat():
+    frames, truth_x = _hidden_finger_frames()
     for method in ("divergence", "spatiotemporal"):
         cfg = EstimatorConfig(method=method)
         est = ContactEstimator(cfg)
@@ -392,3 +402,36 @@ def test_a_fingertip_hidden_by_the_hand_is_followed_and_confirmed_by_the_heat():
             lost += off.step(*f)
         lost += off.finish()
         assert not ({p.frame_index for p in lost} & set(range(10, 15)))
+
+
+def test_a_short_track_is_followed_only_while_its_prediction_is_sure():
+    # the finger touches at frame 7: three anchors (0.2 s) before it is hidden. A straight
+    # line through three points predicts the onward position with the standard error of
+    # simple linear regression, s sqrt(1/n + (dt - mean t)^2 / Sxx); with s the fingertip's
+    # least error (its anchors here are exact) that is 0.46, 0.66, 0.87, 1.08, 1.28 mm at
+    # 0.1-0.5 s: under a 1 mm bound frames 10-12 are followed, 13 and 14 are not
+    from thermoteach_app.core.estimator.pipeline import _ANCHOR_SIGMA_M
+
+    t_fit = np.array([-0.2, -0.1, 0.0])
+    sxx = float(np.sum((t_fit - t_fit.mean()) ** 2))
+    se = {
+        k: _ANCHOR_SIGMA_M * np.sqrt(1 / 3 + ((k - 9) / 10 - t_fit.mean()) ** 2 / sxx) for k in range(10, 15)
+    }
+    cfg = EstimatorConfig(method="divergence", anchor_fallback=False, hidden_max_sigma_m=0.001)
+    expected = {k for k, v in se.items() if v <= cfg.hidden_max_sigma_m}
+    assert expected == {10, 11, 12}
+    frames, truth_x = _hidden_finger_frames(first_frame=7)
+    for bound, want in ((cfg.hidden_max_sigma_m, expected), (float("inf"), set(range(10, 15)))):
+        est = ContactEstimator(cfg.replace(hidden_max_sigma_m=bound))
+        pts = []
+        for f in frames:
+            pts += est.step(*f)
+        pts += est.finish()
+        hidden = {p.frame_index for p in pts if p.source == "hidden"}
+        assert hidden == want, (bound, sorted(hidden))
+        # frames 10-19 were followed; those after frame 12 (the lifted ones 15-19 too) left out
+        assert est.stats.frames_hidden == 10
+        assert est.stats.hidden_uncertain == (7 if want == expected else 0)
+        for p in pts:
+            if p.source == "hidden":
+                assert abs(p.position[0] - truth_x[p.frame_index]) < 0.002

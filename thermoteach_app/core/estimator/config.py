@@ -126,6 +126,13 @@ class EstimatorConfig:
         behind it (where the finger lifted, half the trace's heat; a patch radius beyond, none).
         Seen from 45 degrees, the hand
         leaning against the direction of travel of an arc hid the last 17 mm. 0 turns it off.
+    hidden_max_sigma_m:
+        A hidden run that no touch closes is predicted onward by extrapolating the last
+        second's anchors; its frames are kept only while the prediction's standard error
+        (from the fit's residuals and its design, growing with the distance from the fitted
+        span) is at most this, default 1.5 mm. A noisy track (anchors of a segmentation that
+        loses the fingertip now and then) stops being followed after a few frames; a steady
+        one is followed to its end. ``inf`` turns the bound off.
     region_retry_s:
         Time between two attempts at a waiting region (0.1 s: one frame at 10 Hz, a bound on
         the cost at 60 Hz).
@@ -280,6 +287,7 @@ class EstimatorConfig:
     hidden_min_strength: float = 0.5
     hidden_reach_m: float = 0.003
     hidden_end_fraction: float = 0.4
+    hidden_max_sigma_m: float = 0.0015
     footprint_radius_m: float = 0.004
     min_footprint_visible: float = 0.5
     hand_margin_m: float = 0.003
@@ -331,6 +339,7 @@ class EstimatorConfig:
             )
         positive = (
             "touch_gap_m",
+            "hidden_max_sigma_m",
             "travel_chord_m",
             "region_max_age_s",
             "footprint_radius_m",

@@ -151,21 +151,35 @@ class _FrameState:
         return self.tree
 
     def surface_density(self) -> float:
-        """Points per square metre of the surface around the anchor (from the 8th neighbour's distance).
-
-        k / (pi d_k^2), the median over up to 200 points: unlike the nearest neighbour's
-        spacing it sees a cloud thinned along one direction (a surface seen at 60 degrees has
-        twice the spacing across the line of sight).
-        """
+        """Points per square metre of the surface around the anchor (:func:`surface_density_per_m2`)."""
         if self.density is None:
-            p = self.sphere_points
-            if len(p) < 10:
-                self.density = 0.0
-            else:
-                sample = p[np.random.default_rng(0).choice(len(p), min(200, len(p)), replace=False)]
-                d, _ = self.sphere_tree().query(sample, k=9)
-                self.density = float(8.0 / (np.pi * np.median(d[:, 8]) ** 2))
+            self.density = surface_density_per_m2(self.sphere_points, self.sphere_tree)
         return self.density
+
+
+def surface_density_per_m2(points: NDArray[np.float64], tree: Any = None) -> float:
+    """Points per square metre of a surface sampled by ``points`` (N, 3; metres), 0 under 10 points.
+
+    k / (pi d_k^2) with d_k the 8th neighbour's distance, the median over up to 200 points:
+    unlike the nearest neighbour's spacing it sees a cloud thinned along one direction (a
+    surface seen at 60 degrees has twice the spacing across the line of sight). ``tree`` is a
+    ``cKDTree`` of the points, or a callable returning one (built here when None).
+    """
+    if len(points) < 10:
+        return 0.0
+    sample = points[np.random.default_rng(0).choice(len(points), min(200, len(points)), replace=False)]
+    if tree is None:
+        tree = cKDTree(points)
+    elif callable(tree):
+        tree = tree()
+    d, _ = tree.query(sample, k=9)
+    return float(8.0 / (np.pi * np.median(d[:, 8]) ** 2))
+
+
+#: A fitted fingertip anchor's 3D error, metres: 0.3-0.7 mm against the simulator's true contact
+#: on its strokes (``docs/results.md``). The hidden finger's prediction takes it as the least
+#: error of the anchors it extrapolates, so that three anchors in a row do not pass for a sure track.
+_ANCHOR_SIGMA_M = 0.0003
 
 
 @dataclass
@@ -208,6 +222,9 @@ class EstimatorStats:
     hidden_confirmed:
         Of those, the frames whose predicted contact the heat trace confirmed (points with
         ``source="hidden"``).
+    hidden_uncertain:
+        Hidden frames left out because their onward prediction's standard error exceeded
+        ``hidden_max_sigma_m``.
     points:
         Contact points returned.
     """
@@ -225,6 +242,7 @@ class EstimatorStats:
     anchor_fallbacks: int = 0
     frames_hidden: int = 0
     hidden_confirmed: int = 0
+    hidden_uncertain: int = 0
     points: int = 0
 
     def to_dict(self) -> dict[str, int | float | None]:
@@ -360,6 +378,7 @@ class ContactEstimator:
         #: object points around it), and the ridge strengths of the touches seen (K/m^2)
         self._last_touch: _FrameState | None = None
         self._hidden_motion: NDArray[np.float64] | None = None
+        self._hidden_sigma: tuple[NDArray[np.float64], float, int] | None = None
         self._hidden: list[tuple[int, float, NDArray[np.float64], NDArray[np.float64]]] = []
         self._strengths: list[float] = []
         #: "touch", "hover" (a fingertip above the surface), "unseen" (a hand, no fingertip)
@@ -589,8 +608,11 @@ class ContactEstimator:
         dt = t - ``time_s``): a least-squares quadratic over the anchors of
         the last second (curved strokes: an arc of 50 mm radius leaves a straight prediction
         2 mm off after 15 mm), linear over less than 0.5 s of them, at rest over less than 0.1 s.
+        Sets ``_hidden_sigma``, the prediction's standard error as a function of dt
+        (:meth:`_prediction_sigma_m`).
         """
         recent = [(t, p) for _, t, p in self._track if time_s - 1.0 <= t <= time_s]
+        self._hidden_sigma = None
         if not recent:
             assert self._last_touch is not None
             return np.array([self._last_touch.anchor.position, np.zeros(3), np.zeros(3)])
@@ -602,17 +624,37 @@ class ContactEstimator:
         design = np.vander(t, degree + 1, increasing=True)
         sol, *_ = np.linalg.lstsq(design, p, rcond=None)
         coeffs[: degree + 1] = sol
+        # the anchors' 3D error: their residual variance (per axis, summed) where the fit has
+        # enough of them to say, never less than a fitted fingertip's own error; (X^T X)^-1
+        # carries it to a prediction at any dt
+        dof = len(t) - (degree + 1)
+        var = _ANCHOR_SIGMA_M**2
+        if dof >= 1:
+            var = max(var, float(np.sum((p - design @ sol) ** 2)) / dof)
+        self._hidden_sigma = (np.linalg.pinv(design.T @ design), var, degree)
         return coeffs
+
+    def _prediction_sigma_m(self, dt: float) -> float:
+        """Standard error (metres) of the hidden finger's predicted position ``dt`` seconds after the last touch.
+
+        ``sqrt(s^2 x^T (X^T X)^-1 x)`` with ``x = (1, dt, dt^2)`` up to the fit's degree and
+        ``s^2`` the residual variance of the fit (3D, at least ``_ANCHOR_SIGMA_M`` squared):
+        the least-squares prediction's error, which grows as the prediction leaves the fitted
+        span. 0 without a fit (no anchor in the last second).
+        """
+        if self._hidden_sigma is None:
+            return 0.0
+        cov, var, degree = self._hidden_sigma
+        x = np.array([1.0, dt, dt * dt])[: degree + 1]
+        return float(np.sqrt(max(var * float(x @ cov @ x), 0.0)))
 
     def _spot_visible(
         self, pos: NDArray[np.float64], surface: NDArray[np.float64], near: NDArray[np.float64]
     ) -> bool:
         """Whether the footprint around ``pos`` is seen in this frame (half its points at the spacing)."""
         cfg = self.config
-        assert self._last_touch is not None
-        ref = self._last_touch
-        # the surface's density near the last touch, from this frame's points there
-        density = _FrameState(ref.index, ref.time_s, ref.anchor, near).surface_density()
+        # the surface's density near the predicted spot, from this frame's points there
+        density = surface_density_per_m2(near)
         if density <= 0:
             return False
         seen = len(sphere_indices(surface, pos, cfg.footprint_radius_m))
@@ -640,6 +682,10 @@ class ContactEstimator:
                 w = (t - last.time_s) / max(t1 - last.time_s, 1e-9)
                 pos = a0 + w * (anchor.position - a0)
             else:
+                if self._prediction_sigma_m(t - last.time_s) > cfg.hidden_max_sigma_m:
+                    # onward, the prediction only grows less sure: the rest of the run too
+                    self.stats.hidden_uncertain += 1
+                    continue
                 v = motion[1] + 2.0 * motion[2] * (t - last.time_s)
                 speed = float(np.linalg.norm(v))
                 travel = v / speed if speed > 0.002 else None
