@@ -410,7 +410,7 @@ def test_a_short_track_is_followed_only_while_its_prediction_is_sure():
     # simple linear regression, s sqrt(1/n + (dt - mean t)^2 / Sxx); with s the fingertip's
     # least error (its anchors here are exact) that is 0.46, 0.66, 0.87, 1.08, 1.28 mm at
     # 0.1-0.5 s: under a 1 mm bound frames 10-12 are followed, 13 and 14 are not
-    from thermoteach_app.core.estimator.pipeline import _ANCHOR_SIGMA_M
+    from thermoteach_app.core.estimator.hidden import ANCHOR_SIGMA_M as _ANCHOR_SIGMA_M
 
     t_fit = np.array([-0.2, -0.1, 0.0])
     sxx = float(np.sum((t_fit - t_fit.mean()) ** 2))

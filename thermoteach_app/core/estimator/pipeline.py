@@ -54,6 +54,8 @@ from thermoteach_app.core.estimator.candidates import (
 )
 from thermoteach_app.core.estimator.config import EstimatorConfig
 from thermoteach_app.core.estimator.fingertip import find_fingertip
+from thermoteach_app.core.estimator.frame_state import FrameState
+from thermoteach_app.core.estimator.hidden import HiddenFollower
 from thermoteach_app.core.estimator.regions import (
     choose_contact,
     region_likelihood,
@@ -61,10 +63,8 @@ from thermoteach_app.core.estimator.regions import (
     surface_normal,
 )
 from thermoteach_app.core.estimator.surface_gate import (
-    PixelDepths,
     depth_test,
     off_surface,
-    reference_surface,
 )
 
 
@@ -104,82 +104,6 @@ class ContactPoint:
     confidence: float
     decided_at: int
     source: str = "heat"
-
-
-@dataclass
-class _FrameState:
-    index: int
-    time_s: float
-    anchor: Anchor
-    sphere_points: NDArray[np.float64]
-    paired: bool = False
-    tree: Any = None
-    #: attempts to decide its region so far, and the earliest time of the next one (s)
-    tries: int = 0
-    next_try_s: float = -np.inf
-    #: the fingertip was hidden in this frame: its anchor is predicted (``hidden_max_s``), with
-    #: the direction of travel it was predicted along (unit, or None)
-    predicted: bool = False
-    travel: NDArray[np.float64] | None = None
-
-    density: float | None = None
-    #: the depth pixel of each of ``sphere_points`` (None: not given), and their ranges by
-    #: pixel, built once (``surface_gate``)
-    sphere_pixels: NDArray[np.int64] | None = None
-    pixel_depths: PixelDepths | None = None
-
-    surface: Any = None
-    surface_fitted: bool = False
-
-    def reference_surface(self) -> Any:
-        """A robust quadratic fitted to ``sphere_points`` (None when too few), fitted once."""
-        if not self.surface_fitted:
-            self.surface = reference_surface(self.sphere_points)
-            self.surface_fitted = True
-        return self.surface
-
-    def depths(self) -> PixelDepths | None:
-        """``sphere_points`` by depth pixel (None without pixels)."""
-        if self.pixel_depths is None and self.sphere_pixels is not None:
-            self.pixel_depths = PixelDepths.of(self.sphere_points, self.sphere_pixels)
-        return self.pixel_depths
-
-    def sphere_tree(self) -> Any:
-        """The k-d tree of ``sphere_points``, built once."""
-        if self.tree is None:
-            self.tree = cKDTree(self.sphere_points)
-        return self.tree
-
-    def surface_density(self) -> float:
-        """Points per square metre of the surface around the anchor (:func:`surface_density_per_m2`)."""
-        if self.density is None:
-            self.density = surface_density_per_m2(self.sphere_points, self.sphere_tree)
-        return self.density
-
-
-def surface_density_per_m2(points: NDArray[np.float64], tree: Any = None) -> float:
-    """Points per square metre of a surface sampled by ``points`` (N, 3; metres), 0 under 10 points.
-
-    k / (pi d_k^2) with d_k the 8th neighbour's distance, the median over up to 200 points:
-    unlike the nearest neighbour's spacing it sees a cloud thinned along one direction (a
-    surface seen at 60 degrees has twice the spacing across the line of sight). ``tree`` is a
-    ``cKDTree`` of the points, or a callable returning one (built here when None).
-    """
-    if len(points) < 10:
-        return 0.0
-    sample = points[np.random.default_rng(0).choice(len(points), min(200, len(points)), replace=False)]
-    if tree is None:
-        tree = cKDTree(points)
-    elif callable(tree):
-        tree = tree()
-    d, _ = tree.query(sample, k=9)
-    return float(8.0 / (np.pi * np.median(d[:, 8]) ** 2))
-
-
-#: A fitted fingertip anchor's 3D error, metres: 0.3-0.7 mm against the simulator's true contact
-#: on its strokes (``docs/results.md``). The hidden finger's prediction takes it as the least
-#: error of the anchors it extrapolates, so that three anchors in a row do not pass for a sure track.
-_ANCHOR_SIGMA_M = 0.0003
 
 
 @dataclass
@@ -254,7 +178,7 @@ class EstimatorStats:
 class _Pending:
     """A region awaiting its cooling-rate samples (method ``spatiotemporal``)."""
 
-    frame: _FrameState
+    frame: FrameState
     decided_at: int
     decided_time_s: float
     points: NDArray[np.float64]
@@ -365,7 +289,7 @@ class ContactEstimator:
 
     def __init__(self, config: EstimatorConfig | None = None) -> None:
         self.config = config or EstimatorConfig()
-        self._history: list[_FrameState] = []
+        self._history: list[FrameState] = []
         self._pending: list[_Pending] = []
         self._last_time: float | None = None
         self._last_anchor: Anchor | None = None
@@ -373,13 +297,9 @@ class ContactEstimator:
         self._track: list[tuple[int, float, NDArray[np.float64]]] = []
         self._smoother = None
         self.stats = EstimatorStats()
-        #: the fingertip hidden after a touch (``hidden_max_s``): the last touch seen, the
-        #: finger's motion then (:meth:`_track_motion`), the hidden frames (index, time s, predicted position,
-        #: object points around it), and the ridge strengths of the touches seen (K/m^2)
-        self._last_touch: _FrameState | None = None
-        self._hidden_motion: NDArray[np.float64] | None = None
-        self._hidden_sigma: tuple[NDArray[np.float64], float, int] | None = None
-        self._hidden: list[tuple[int, float, NDArray[np.float64], NDArray[np.float64]]] = []
+        #: the fingertip hidden after a touch (``hidden_max_s``, ``hidden.py``), and the ridge
+        #: strengths of the touches seen (K/m^2)
+        self._hidden = HiddenFollower(self.config, self.stats)
         self._strengths: list[float] = []
         #: "touch", "hover" (a fingertip above the surface), "unseen" (a hand, no fingertip)
         #: or "none" (no hand): the last frame's verdict
@@ -508,9 +428,9 @@ class ContactEstimator:
                 if cp is not None:
                     out.append(cp)
             return out
-        keep: list[_FrameState] = []
+        keep: list[FrameState] = []
         if cfg.hidden_max_s > 0 and cfg.anchor_method == "fingertip" and cfg.method != "temperature":
-            keep += self._follow_hidden(frame_index, time_s, anchor, hand, geometry, obj)
+            keep += self._hidden.step(frame_index, time_s, anchor, self._verdict, self._track, geometry, obj)
         for h in self._history:
             if h.paired:
                 continue
@@ -550,7 +470,7 @@ class ContactEstimator:
         if anchor is not None:
             idx = sphere_indices(obj, anchor.position, cfg.neighbourhood_radius_m)
             self._history.append(
-                _FrameState(
+                FrameState(
                     frame_index,
                     float(time_s),
                     anchor,
@@ -560,149 +480,8 @@ class ContactEstimator:
             )
         return out
 
-    def _follow_hidden(
-        self,
-        index: int,
-        time_s: float,
-        anchor: Anchor | None,
-        hand: NDArray[np.float64],
-        surface: NDArray[np.float64],
-        obj: NDArray[np.float64],
-    ) -> list[_FrameState]:
-        """Follow a fingertip hidden after a touch (``hidden_max_s``); returns the frames to pair.
-
-        A frame joins the hidden run when a hand is there, no fingertip is seen, and the spot
-        the finger was heading for is not visible either (the hand or its depth shadow covers
-        it): the finger may still be sliding. The run ends with the next touch (its frames are
-        placed between the two touches), or when the spot is seen, the fingertip is seen above
-        the surface, the hand leaves or ``hidden_max_s`` passes (placed onward along the last
-        velocity). Either way the heat decides each frame later, as for any touch.
-        """
-        cfg = self.config
-        if anchor is not None:
-            out = self._close_hidden(anchor) if self._hidden else []
-            self._last_touch = _FrameState(index, time_s, anchor, np.empty((0, 3)))
-            self._hidden_motion = None
-            return out
-        last = self._last_touch
-        if last is None:
-            return []
-        if self._verdict == "unseen" and time_s - last.time_s <= cfg.hidden_max_s:
-            if self._hidden_motion is None:
-                self._hidden_motion = self._track_motion(last.time_s)
-            dt = time_s - last.time_s
-            pos = self._hidden_motion.T @ np.array([1.0, dt, dt * dt])
-            near = obj[sphere_indices(obj, pos, cfg.neighbourhood_radius_m + 0.01)]
-            if not self._spot_visible(pos, surface, near):
-                self._hidden.append((index, time_s, pos, near))
-                self.stats.frames_hidden += 1
-                return []
-        out = self._close_hidden(None)
-        self._last_touch = None  # the run is over: nothing later is followed from that touch
-        return out
-
-    def _track_motion(self, time_s: float) -> NDArray[np.float64]:
-        """The finger's motion up to ``time_s``, fitted to the recent anchors.
-
-        (3, 3) coefficients c of p(t) = c0 + c1 dt + c2 dt^2 (metres, seconds;
-        dt = t - ``time_s``): a least-squares quadratic over the anchors of
-        the last second (curved strokes: an arc of 50 mm radius leaves a straight prediction
-        2 mm off after 15 mm), linear over less than 0.5 s of them, at rest over less than 0.1 s.
-        Sets ``_hidden_sigma``, the prediction's standard error as a function of dt
-        (:meth:`_prediction_sigma_m`).
-        """
-        recent = [(t, p) for _, t, p in self._track if time_s - 1.0 <= t <= time_s]
-        self._hidden_sigma = None
-        if not recent:
-            assert self._last_touch is not None
-            return np.array([self._last_touch.anchor.position, np.zeros(3), np.zeros(3)])
-        t = np.array([r[0] for r in recent]) - time_s
-        p = np.array([r[1] for r in recent])
-        span = float(t[-1] - t[0])
-        degree = 2 if span >= 0.5 and len(t) >= 5 else 1 if span >= 0.1 else 0
-        coeffs = np.zeros((3, 3))
-        design = np.vander(t, degree + 1, increasing=True)
-        sol, *_ = np.linalg.lstsq(design, p, rcond=None)
-        coeffs[: degree + 1] = sol
-        # the anchors' 3D error: their residual variance (per axis, summed) where the fit has
-        # enough of them to say, never less than a fitted fingertip's own error; (X^T X)^-1
-        # carries it to a prediction at any dt
-        dof = len(t) - (degree + 1)
-        var = _ANCHOR_SIGMA_M**2
-        if dof >= 1:
-            var = max(var, float(np.sum((p - design @ sol) ** 2)) / dof)
-        self._hidden_sigma = (np.linalg.pinv(design.T @ design), var, degree)
-        return coeffs
-
-    def _prediction_sigma_m(self, dt: float) -> float:
-        """Standard error (metres) of the hidden finger's predicted position ``dt`` seconds after the last touch.
-
-        ``sqrt(s^2 x^T (X^T X)^-1 x)`` with ``x = (1, dt, dt^2)`` up to the fit's degree and
-        ``s^2`` the residual variance of the fit (3D, at least ``_ANCHOR_SIGMA_M`` squared):
-        the least-squares prediction's error, which grows as the prediction leaves the fitted
-        span. 0 without a fit (no anchor in the last second).
-        """
-        if self._hidden_sigma is None:
-            return 0.0
-        cov, var, degree = self._hidden_sigma
-        x = np.array([1.0, dt, dt * dt])[: degree + 1]
-        return float(np.sqrt(max(var * float(x @ cov @ x), 0.0)))
-
-    def _spot_visible(
-        self, pos: NDArray[np.float64], surface: NDArray[np.float64], near: NDArray[np.float64]
-    ) -> bool:
-        """Whether the footprint around ``pos`` is seen in this frame (half its points at the spacing)."""
-        cfg = self.config
-        # the surface's density near the predicted spot, from this frame's points there
-        density = surface_density_per_m2(near)
-        if density <= 0:
-            return False
-        seen = len(sphere_indices(surface, pos, cfg.footprint_radius_m))
-        return seen >= max(cfg.min_footprint_visible, 0.5) * np.pi * cfg.footprint_radius_m**2 * density
-
-    def _close_hidden(self, anchor: Anchor | None) -> list[_FrameState]:
-        """The hidden run's frames as touches with predicted anchors (see :meth:`_follow_hidden`)."""
-        cfg = self.config
-        last = self._last_touch
-        out: list[_FrameState] = []
-        if last is None or not self._hidden:
-            self._hidden = []
-            return out
-        a0 = last.anchor.position
-        motion = self._hidden_motion if self._hidden_motion is not None else np.zeros((3, 3))
-        chord_travel: NDArray[np.float64] | None = None
-        if anchor is not None:
-            t1 = self._track[-1][1] if self._track else self._hidden[-1][1]
-            chord = anchor.position - a0
-            if np.linalg.norm(chord) >= cfg.travel_chord_m:
-                chord_travel = chord / np.linalg.norm(chord)
-        for index, t, pos, near in self._hidden:
-            travel = chord_travel
-            if anchor is not None:
-                w = (t - last.time_s) / max(t1 - last.time_s, 1e-9)
-                pos = a0 + w * (anchor.position - a0)
-            else:
-                if self._prediction_sigma_m(t - last.time_s) > cfg.hidden_max_sigma_m:
-                    # onward, the prediction only grows less sure: the rest of the run too
-                    self.stats.hidden_uncertain += 1
-                    continue
-                v = motion[1] + 2.0 * motion[2] * (t - last.time_s)
-                speed = float(np.linalg.norm(v))
-                travel = v / speed if speed > 0.002 else None
-            sphere = near[sphere_indices(near, pos, cfg.neighbourhood_radius_m)]
-            predicted = Anchor(
-                position=pos,
-                ring_size=0,
-                touch_distance_m=last.anchor.touch_distance_m,
-                finger_radius_m=last.anchor.finger_radius_m,
-                normal=last.anchor.normal,
-            )
-            out.append(_FrameState(index, t, predicted, sphere, predicted=True, travel=travel))
-        self._hidden = []
-        return out
-
     def _ridge_strength(
-        self, prev: _FrameState, pts: NDArray[np.float64], divergence: NDArray[np.float64]
+        self, prev: FrameState, pts: NDArray[np.float64], divergence: NDArray[np.float64]
     ) -> float:
         """The heat ridge's strength at the frame's anchor.
 
@@ -718,7 +497,7 @@ class ContactEstimator:
 
     def _trace_reaches(
         self,
-        prev: _FrameState,
+        prev: FrameState,
         points: NDArray[np.float64],
         temperature_c: NDArray[np.float64],
         ambient_c: float,
@@ -753,7 +532,7 @@ class ContactEstimator:
             return True
         return excess(a) >= cfg.hidden_end_fraction * float(np.nanmax(behind))
 
-    def _give_up(self, h: _FrameState, decided_at: int) -> list[ContactPoint]:
+    def _give_up(self, h: FrameState, decided_at: int) -> list[ContactPoint]:
         """A frame whose region was never decided: counted, and its anchor when ``anchor_fallback``."""
         cfg = self.config
         if h.tries:
@@ -838,7 +617,7 @@ class ContactEstimator:
 
     def _region(
         self,
-        prev: _FrameState,
+        prev: FrameState,
         obj: NDArray[np.float64],
         hand: NDArray[np.float64] | None = None,
         pix: NDArray[np.int64] | None = None,
@@ -920,7 +699,7 @@ class ContactEstimator:
 
     def _decide(
         self,
-        prev: _FrameState,
+        prev: FrameState,
         index: int,
         time_s: float,
         obj: NDArray[np.float64],
@@ -985,7 +764,7 @@ class ContactEstimator:
 
     def _select(
         self,
-        prev: _FrameState,
+        prev: FrameState,
         decided_at: int,
         pts: NDArray[np.float64],
         likelihood: NDArray[np.float64],
@@ -1021,7 +800,7 @@ class ContactEstimator:
             )
         return ContactPoint(prev.index, prev.time_s, pos.copy(), n, sel.confidence, decided_at)
 
-    def _travel_direction(self, prev: _FrameState) -> NDArray[np.float64] | None:
+    def _travel_direction(self, prev: FrameState) -> NDArray[np.float64] | None:
         """Unit direction of the finger's travel at frame ``prev`` from the anchors around it.
 
         A central chord between the last anchor before and the first after it that lie at least
@@ -1051,7 +830,7 @@ class ContactEstimator:
 
     def _lateral_only(
         self,
-        prev: _FrameState,
+        prev: FrameState,
         pos: NDArray[np.float64],
         pts: NDArray[np.float64] | None = None,
         likelihood: NDArray[np.float64] | None = None,
