@@ -39,7 +39,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         "recording's folder and identity. Classical segmentation reads no ground truth; a recording "
         "without frames is an error. When the recording yields no contact point, or points for fewer "
         "than half of the frames with a touch, the path is still written and process exits 1 with "
-        "one line saying why (frames with a hand, with a touch, regions paired and decided).",
+        "one line saying why (frames with a hand, with a touch, regions paired and decided). When no "
+        "touch is seen at all (the 3D sensor never saw the fingertip) but the heat shows a fresh "
+        "trace, the contact path follows the trace alone and process warns so (exit 0).",
     )
     p.add_argument("recording", metavar="REC", help="recording folder")
     p.add_argument("--method", choices=METHODS, default="divergence", help="estimator (default: divergence)")
@@ -98,6 +100,7 @@ def run_process(args: argparse.Namespace) -> int:
         estimate_contact_path,
         shortfall_reason,
         thin_contact_path,
+        trace_fallback_note,
     )
 
     out = output_file(args.out, overwrite=args.overwrite)
@@ -149,6 +152,9 @@ def run_process(args: argparse.Namespace) -> int:
                     f"note: {flags.summary(path.frame_indices)} when planning (check, export, run); "
                     "the contact path keeps every point"
                 )
+    fallback_note = trace_fallback_note(path)
+    if fallback_note is not None:
+        print(f"thermoteach process: warning: {args.recording}: {fallback_note}", file=sys.stderr)
     if reason is not None:
         # the path is written for inspection, but a run that found (almost) nothing says why
         print(f"thermoteach process: {args.recording}: {reason}", file=sys.stderr)

@@ -175,7 +175,7 @@ def plan_and_check(
     contact: ContactPath, config: ProcessingConfig | None = None
 ) -> tuple[Any, Any, str | None]:
     """(robot path, check report, None), or (None, None, why) when no path can be planned."""
-    from thermoteach_app.core.estimator.source import shortfall_reason
+    from thermoteach_app.core.estimator.reasons import shortfall_reason
     from thermoteach_app.core.robot.planner import DEFAULT_PLAN, plan_from_contact_path
 
     cfg = config or ProcessingConfig()

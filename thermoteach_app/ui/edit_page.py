@@ -34,6 +34,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from thermoteach_app.core.estimator.reasons import trace_fallback_note
 from thermoteach_app.core.path_edit import DEFAULT_STEP_M, PathEditSession
 from thermoteach_app.core.robot.errors import PathEditError
 from thermoteach_app.core.robot.timing import DEFAULT_LIMITS, RobotLimits
@@ -65,6 +66,9 @@ def summary_lines(model: EditModel, edit: PathEditSession | None = None) -> list
     cp = r.contact_path
     if cp is not None:
         lines.append(f"Contact path: {len(cp)} points ({cp.method}), {len(cp.gaps)} frames without contact")
+        note = trace_fallback_note(cp)
+        if note is not None:
+            lines.append(f"Warning: {note}")
     rp = edit.path if edit is not None else r.robot_path
     if rp is None:
         lines.append(f"Robot path: none \N{EM DASH} {r.problem}")
@@ -244,7 +248,11 @@ class EditPage(QWidget):
             ("delete", "Delete", "Delete the selected waypoints (Del)"),
             ("insert", "Insert", "Insert a waypoint after the selected one, halfway to the next"),
             ("smooth", "Smooth", "Smooth the contact waypoints (moving average over 5, ends kept)"),
-            ("resample", "Resample", "Resample the contact waypoints (0.5 mm chord tolerance, 10 mm at most)"),
+            (
+                "resample",
+                "Resample",
+                "Resample the contact waypoints (0.5 mm chord tolerance, 10 mm at most)",
+            ),
         ):
             a = QAction(text, self)
             a.setToolTip(tip)
@@ -254,7 +262,9 @@ class EditPage(QWidget):
         bar.addSeparator()
         self.box_action = QAction("Box select", self)
         self.box_action.setCheckable(True)
-        self.box_action.setToolTip("Drag a box to select waypoints (or hold Ctrl while dragging); Shift extends")
+        self.box_action.setToolTip(
+            "Drag a box to select waypoints (or hold Ctrl while dragging); Shift extends"
+        )
         self.box_action.toggled.connect(self._on_box_mode)
         bar.addAction(self.box_action)
         bar.addSeparator()

@@ -31,6 +31,7 @@ from PySide6.QtWidgets import (
 
 from thermoteach_app import __version__
 from thermoteach_app.core.cell_status import CellStatus, calibration_info
+from thermoteach_app.core.estimator.reasons import trace_fallback_note
 from thermoteach_app.core.frames import Frame, FrameTruth
 from thermoteach_app.core.path_edit import PathEditSession, with_robot
 from thermoteach_app.core.session import LiveSession, error_message
@@ -290,7 +291,9 @@ class MainWindow(QMainWindow):
         stop_button = toolbar.widgetForAction(self.stop_action)
         if stop_button is not None:
             stop_button.setObjectName("stopRobotButton")
-            stop_button.setStyleSheet("color: white; background: #c62828; font-weight: bold; padding: 2px 10px;")
+            stop_button.setStyleSheet(
+                "color: white; background: #c62828; font-weight: bold; padding: 2px 10px;"
+            )
 
     def _make_status_bar(self) -> None:
         self.frame_label = QLabel("frame –")
@@ -724,6 +727,10 @@ class MainWindow(QMainWindow):
             self.show_error("No robot path", result.problem)
         else:
             self.statusBar().showMessage(f"take processed: {result.report.summary()}", 10000)
+            if result.contact_path is not None:
+                note = trace_fallback_note(result.contact_path)
+                if note is not None:
+                    self.show_warning("Contact path from the heat trace alone", note)
         self._add_recent(self.teach_session)
         self.take_processed.emit(result)
 
@@ -889,6 +896,15 @@ class MainWindow(QMainWindow):
             self.teach_session.log(f"{title}: {message}")
         if self.show_dialogs:
             QMessageBox.critical(self, title, message)
+
+    def show_warning(self, title: str, message: str) -> None:
+        """Show a warning the operator must read before going on (as :meth:`show_error`)."""
+        self.last_warning = message
+        self.statusBar().showMessage(message, 10000)
+        if self.teach_session is not None:
+            self.teach_session.log(f"{title}: {message}")
+        if self.show_dialogs:
+            QMessageBox.warning(self, title, message)
 
     def _show_about(self) -> None:
         QMessageBox.about(

@@ -62,3 +62,25 @@ def test_few_points_against_touching_frames(points, expected):
     )
     reason = shortfall_reason(_empty_path(st, points))
     assert reason == expected if expected is None else reason.startswith(expected)
+
+
+def test_a_path_from_the_heat_trace_alone_says_so_and_is_no_shortfall():
+    from thermoteach_app.core.estimator.reasons import trace_fallback_note
+
+    st = EstimatorStats(frames=50, frames_with_hand=40)
+    path = _empty_path(st, 12)
+    assert trace_fallback_note(path) is None  # an ordinary path
+    path.parameters["trace_fallback"] = {"fresh_heat_pixels": 900, "points": 12, "used": True}
+    note = trace_fallback_note(path)
+    assert note.startswith("no touch was seen") and "12 contact points follow the heat trace alone" in note
+    assert "900 pixels of fresh heat" in note
+    # its points are all there is: no shortfall (the frames with a touch are 0)
+    assert shortfall_reason(path) is None
+    # a trace too short to use: the reason says the heat showed none either
+    empty = _empty_path(st)
+    empty.parameters["trace_fallback"] = {"fresh_heat_pixels": 3, "points": 0, "used": False}
+    assert trace_fallback_note(empty) is None
+    assert shortfall_reason(empty).endswith(
+        "nor did the heat show a trace (3 pixels of fresh heat): 50 frames, 40 with a hand, 0 with a fingertip, "
+        "0 with a touch, 0 regions paired, 0 decided, 0 given up with the spot hidden"
+    )

@@ -126,6 +126,12 @@ class EstimatorConfig:
         behind it (where the finger lifted, half the trace's heat; a patch radius beyond, none).
         Seen from 45 degrees, the hand
         leaning against the direction of travel of an arc hid the last 17 mm. 0 turns it off.
+    trace_fallback:
+        When a whole recording gives no touch (no fingertip was ever fitted near the surface) but
+        the heat shows a fresh trace on the object, the contact path is read from the trace
+        alone (``trace_only.py``: per depth pixel, heat that rose 1 K over the object's own
+        temperature and stayed; a point per frame of first heat). Used by
+        :func:`~thermoteach_app.core.estimator.source.estimate_contact_path`; default True.
     hidden_max_sigma_m:
         A hidden run that no touch closes is predicted onward by extrapolating the last
         second's anchors; its frames are kept only while the prediction's standard error
@@ -288,6 +294,7 @@ class EstimatorConfig:
     hidden_reach_m: float = 0.003
     hidden_end_fraction: float = 0.4
     hidden_max_sigma_m: float = 0.0015
+    trace_fallback: bool = True
     footprint_radius_m: float = 0.004
     min_footprint_visible: float = 0.5
     hand_margin_m: float = 0.003

@@ -14,6 +14,8 @@ import numpy as np
 from thermoteach_app.core.contact_path import ContactPath
 from thermoteach_app.core.estimator.config import EstimatorConfig
 from thermoteach_app.core.estimator.pipeline import ContactEstimator, ContactPoint
+from thermoteach_app.core.estimator.reasons import shortfall_reason, trace_fallback_note  # noqa: F401 - re-exported
+from thermoteach_app.core.estimator.trace_only import TraceAccumulator
 from thermoteach_app.core.frames import Frame, FrameTruth, FusedCloud, Label, Rig
 from thermoteach_app.core.segmentation import SEGMENTATION_METHODS, ClassicalSegmenter, segment
 
@@ -134,6 +136,9 @@ def estimate_contact_path(
     rig: Rig = source.rig
     frames, total = _frames(source, with_truth=segmentation == "truth")
     estimator = ContactEstimator(cfg)
+    # the heat trace alone, for a stroke whose fingertip the 3D sensor never saw (trace_only.py)
+    depth_cam = rig.depth_camera
+    trace = TraceAccumulator(depth_cam.width, depth_cam.height) if cfg.trace_fallback else None
     segmenter = ClassicalSegmenter()
     points: list[ContactPoint] = []
     processed: list[int] = []
@@ -146,65 +151,25 @@ def estimate_contact_path(
         obj, temp, hand, pix = split_cloud(cloud, labels)
         surface = cloud.xyz[labels == int(Label.OBJECT)]  # with or without a temperature
         points += estimator.step(frame.index, frame.time_s, obj, temp, hand, pix, surface_points=surface)
+        if trace is not None and estimator.stats.frames_with_touch:
+            trace = None  # a touch was seen: no fallback needed (70 ms a frame at full resolution)
+        if trace is not None:
+            hand_pixels = cloud.pixel_index[labels == int(Label.HAND)]
+            trace.update(frame.index, frame.time_s, obj, temp, pix, hand_pixels)
         processed.append(frame.index)
         if progress is not None:
             progress(done, total)
     points += estimator.finish()
-    return contact_path_from_points(
-        points,
-        processed,
-        rig,
-        cfg,
-        recording=recording,
-        extra_parameters={"segmentation": segmentation, "estimator_stats": estimator.stats.to_dict()},
-    )
-
-
-def shortfall_reason(path: ContactPath) -> str | None:
-    """Why a contact path holds no or far fewer points than the recording's touching frames, or None.
-
-    Reads the estimator's counts (``parameters["estimator_stats"]``, written by
-    :func:`estimate_contact_path`). A path with points for at least half of the frames with a
-    touch is no shortfall. The reason is one line with the counts that show where the frames
-    were lost: frames with a hand, frames with a touch, regions paired, regions decided.
-    """
-    st = path.parameters.get("estimator_stats")
-    if not isinstance(st, dict):
-        return None
-    touch = int(st.get("frames_with_touch", 0))
-    if len(path) > 0 and len(path) >= 0.5 * touch:
-        return None
-    counts = (
-        f"{st.get('frames', 0)} frames, {st.get('frames_with_hand', 0)} with a hand, "
-        f"{st.get('frames_with_fingertip', 0)} with a fingertip, {touch} with a touch, "
-        f"{st.get('regions_paired', 0)} regions paired, {st.get('regions_decided', 0)} decided, "
-        f"{st.get('regions_expired', 0)} given up with the spot hidden"
-    )
-    if st.get("frames_with_hand", 0) == 0:
-        why = "no hand was seen (segmentation found no hand points)"
-    elif touch == 0:
-        est = path.parameters.get("estimator")
-        gap = est.get("touch_gap_m") if isinstance(est, dict) else None
-        limit = (
-            f" (a touch is a gap under {1e3 * float(gap):.1f} mm)" if isinstance(gap, (int, float)) else ""
-        )
-        low = st.get("lowest_gap_m")
-        if low is not None:
-            why = (
-                "the hand never touched the object: the fitted fingertip stayed at least "
-                f"{1e3 * float(low):.1f} mm above the surface{limit}"
-            )
-        else:
-            why = (
-                f"no fingertip could be fitted near the object in any of the {st.get('frames_with_hand', 0)} "
-                "frames with a hand (a hover well above it, or a finger that touched where the 3D sensor "
-                "did not see its tip: hidden behind the hand or in the depth's shadow)"
-            )
-    elif st.get("regions_paired", 0) == 0:
-        why = "the finger never moved far enough from where it touched for the heat trace to be seen"
-    else:
-        why = f"only {len(path)} contact points for {touch} frames with a touch"
-    return f"{why}: {counts}"
+    extra: dict[str, Any] = {"segmentation": segmentation, "estimator_stats": estimator.stats.to_dict()}
+    if trace is not None and not points and estimator.stats.frames_with_touch == 0:
+        found = [
+            ContactPoint(f, t, p, n, c, processed[-1], "trace") for f, t, p, n, c in trace.contact_points()
+        ]
+        used = len(found) >= 2
+        extra["trace_fallback"] = {"fresh_heat_pixels": trace.n_fresh(), "points": len(found), "used": used}
+        if used:
+            points = found
+    return contact_path_from_points(points, processed, rig, cfg, recording=recording, extra_parameters=extra)
 
 
 def thin_contact_path(path: ContactPath, n: int) -> ContactPath:
