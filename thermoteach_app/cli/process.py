@@ -39,8 +39,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         "recording's folder and identity. Classical segmentation reads no ground truth; a recording "
         "without frames is an error. When the recording yields no contact point, or points for fewer "
         "than half of the frames with a touch, the path is still written and process exits 1 with "
-        "one line saying why (frames with a hand, with a touch, regions paired and decided). When no "
-        "touch is seen at all (the 3D sensor never saw the fingertip) but the heat shows a fresh "
+        "one line saying why (frames with a hand, with a touch, regions paired and decided). When the "
+        "fingertip gives fewer than 2 points (the 3D sensor never saw it) but the heat shows a fresh "
         "trace, the contact path follows the trace alone and process warns so (exit 0).",
     )
     p.add_argument("recording", metavar="REC", help="recording folder")

@@ -127,9 +127,9 @@ class EstimatorConfig:
         Seen from 45 degrees, the hand
         leaning against the direction of travel of an arc hid the last 17 mm. 0 turns it off.
     trace_fallback:
-        When a whole recording gives no touch (no fingertip was ever fitted near the surface) but
-        the heat shows a fresh trace on the object, the contact path is read from the trace
-        alone (``trace_only.py``: per depth pixel, heat that rose 1 K over the object's own
+        When a whole recording gives fewer than two contact points (no fingertip was fitted near
+        the surface, or hardly ever) but the heat shows a fresh trace on the object, the
+        contact path is read from the trace alone (``trace_only.py``: per depth pixel, heat that rose 1 K over the object's own
         temperature and stayed; a point per frame of first heat). Used by
         :func:`~thermoteach_app.core.estimator.source.estimate_contact_path`; default True.
     hidden_max_sigma_m:

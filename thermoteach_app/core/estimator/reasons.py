@@ -67,8 +67,15 @@ def trace_fallback_note(path: ContactPath) -> str | None:
     fb = path.parameters.get("trace_fallback")
     if not isinstance(fb, dict) or not fb.get("used") or len(path) == 0:
         return None
+    st = path.parameters.get("estimator_stats")
+    touch = int(st.get("frames_with_touch", 0)) if isinstance(st, dict) else 0
+    why = (
+        "no touch was seen (the 3D sensor never saw the fingertip near the surface)"
+        if touch == 0
+        else f"the fingertip gave fewer than 2 contact points ({touch} frames with a touch)"
+    )
     return (
-        f"no touch was seen (the 3D sensor never saw the fingertip near the surface): the {len(path)} "
-        f"contact points follow the heat trace alone ({fb.get('fresh_heat_pixels', 0)} pixels of fresh "
-        "heat), placed where the heat first showed; check the path before running it"
+        f"{why}: the {len(path)} contact points follow the heat trace alone "
+        f"({fb.get('fresh_heat_pixels', 0)} pixels of fresh heat), placed where the heat first showed; "
+        "check the path before running it"
     )

@@ -97,6 +97,10 @@ def contact_path_from_points(
     )
 
 
+#: The heat trace is followed (for the fallback) until the fingertip has given this many points.
+_TRACE_UNTIL_POINTS = 10
+
+
 def estimate_contact_path(
     source: Any,
     config: EstimatorConfig | None = None,
@@ -151,8 +155,8 @@ def estimate_contact_path(
         obj, temp, hand, pix = split_cloud(cloud, labels)
         surface = cloud.xyz[labels == int(Label.OBJECT)]  # with or without a temperature
         points += estimator.step(frame.index, frame.time_s, obj, temp, hand, pix, surface_points=surface)
-        if trace is not None and estimator.stats.frames_with_touch:
-            trace = None  # a touch was seen: no fallback needed (70 ms a frame at full resolution)
+        if trace is not None and len(points) >= _TRACE_UNTIL_POINTS:
+            trace = None  # the fingertip works: no fallback needed (70 ms a frame at full resolution)
         if trace is not None:
             hand_pixels = cloud.pixel_index[labels == int(Label.HAND)]
             trace.update(frame.index, frame.time_s, obj, temp, pix, hand_pixels)
@@ -161,7 +165,7 @@ def estimate_contact_path(
             progress(done, total)
     points += estimator.finish()
     extra: dict[str, Any] = {"segmentation": segmentation, "estimator_stats": estimator.stats.to_dict()}
-    if trace is not None and not points and estimator.stats.frames_with_touch == 0:
+    if trace is not None and len(points) < 2:
         found = [
             ContactPoint(f, t, p, n, c, processed[-1], "trace") for f, t, p, n, c in trace.contact_points()
         ]
