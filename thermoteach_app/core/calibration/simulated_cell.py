@@ -52,7 +52,10 @@ class SimulatedCalibrationCell:
 
         self.rig = rig
         self.board = board
+        # the sensors' noise, drawn per rendered frame, and the technician's hand, drawn per
+        # action: apart, the poses do not depend on how many frames were shown in between
         self.rng = np.random.default_rng(seed)
+        self.hand_rng = np.random.default_rng([seed, 1])
         self.touch_noise_m = touch_noise_m
         self.look = BoardAppearance()
         self.heated = heated
@@ -106,7 +109,7 @@ class SimulatedCalibrationCell:
                 (self.rig.depth_camera, Transform.identity("sensor", "sensor")),
             ]
         # A hand misses by a couple of degrees and per cent (and a repeated suggestion gives a new view).
-        r = self.rng
+        r = self.hand_rng
         s = suggestion
         aimed = PoseSuggestion(
             (s.centre_px[0] + r.normal(0, 0.01 * cam.width), s.centre_px[1] + r.normal(0, 0.01 * cam.height)),
@@ -141,7 +144,7 @@ class SimulatedCalibrationCell:
 
     def tcp_to_corner(self, corner: int, T_sensor_board: Transform | None = None) -> None:  # noqa: N803
         """Jog the TCP onto a corner, as a technician would, within ``touch_noise_m``."""
-        self.tcp_base_m = self.corner_base_m(corner, T_sensor_board) + self.rng.normal(
+        self.tcp_base_m = self.corner_base_m(corner, T_sensor_board) + self.hand_rng.normal(
             0, self.touch_noise_m, 3
         )
 
