@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 import pytest
 
+from tests.support.drawing import LX, LZ, project_cv2, surface_points, top_z
 from thermoteach_app.core.sensors.simulated.config import SimulationConfig
 from thermoteach_app.core.sensors.simulated.drawn import (
     DRAWN_SPACING_M,
@@ -16,38 +16,11 @@ from thermoteach_app.core.sensors.simulated.drawn import (
     drawn_stroke,
     drawn_stroke_for_config,
 )
-from thermoteach_app.core.sensors.simulated.rig import CellLayout, SensorModels, default_rig
-from thermoteach_app.core.sensors.simulated.scene import CYLINDER_RADIUS_M, PLATE_SIZE_M, make_object
+from thermoteach_app.core.sensors.simulated.scene import make_object
 from thermoteach_app.core.sensors.simulated.stroke import plan_stroke
 
-LX, LY, LZ = PLATE_SIZE_M
 #: The live view's resolution (640 x 512 RGB).
 LIVE = {"depth_scale": 0.5, "rgb_scale": 0.5}
-
-
-def top_z(kind: str, y: np.ndarray) -> np.ndarray:
-    """Height (m) of the object's top at y (m): the plate's flat top, the cylinder's closed form."""
-    if kind == "plate":
-        return np.full_like(y, LZ)
-    r = CYLINDER_RADIUS_M
-    return LZ + np.sqrt(r**2 - y**2) - np.sqrt(r**2 - (LY / 2) ** 2)
-
-
-def project_cv2(points_world: np.ndarray, config: SimulationConfig) -> np.ndarray:
-    """(N, 2) RGB pixels of table-frame points by cv2.projectPoints with the cell's rig (distortion included)."""
-    layout = CellLayout.from_config(config)
-    rig = default_rig(layout, SensorModels.from_config(config), rgb_scale=config.rgb_scale)
-    T_rgb_world = (layout.T_world_sensor @ rig.T_sensor_rgb).inverse()  # noqa: N806
-    rvec, _ = cv2.Rodrigues(T_rgb_world.rotation)
-    cam = rig.rgb_camera
-    uv, _ = cv2.projectPoints(
-        points_world.reshape(-1, 1, 3), rvec, T_rgb_world.translation, cam.K, cam.dist_array
-    )
-    return uv.reshape(-1, 2)
-
-
-def surface_points(kind: str, xy: np.ndarray) -> np.ndarray:
-    return np.column_stack([xy, top_z(kind, xy[:, 1])])
 
 
 @pytest.fixture(scope="module", params=["plate", "cylinder"])
@@ -115,6 +88,9 @@ def test_pixels_of_a_smaller_image_are_scaled_to_the_camera():
     stroke = drawn_stroke_for_config(half, config, image_size=(w // 2, h // 2), target=target)
     assert np.abs(stroke.polyline_object_m[:, 1] - 0.02).max() < 5e-4
     np.testing.assert_allclose(stroke.polyline_object_m[[0, -1], 0], [-0.08, 0.08], atol=5e-4)
+    # the overlay's pixels are in the drawn image's coordinates
+    full = project_cv2(stroke.points_world_m, config)
+    np.testing.assert_allclose(stroke.pixels_rgb, (full + 0.5) / 2 - 0.5, atol=1e-6)
 
 
 def test_ends_beside_the_object_are_dropped():

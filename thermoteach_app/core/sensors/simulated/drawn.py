@@ -13,7 +13,7 @@ centres at integer coordinates), ``world`` the table frame of :mod:`rig` (z up, 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -76,8 +76,8 @@ class DrawnStroke:
     points_world_m:
         (M, 3) float64 the same points on the object's surface, metres, table frame.
     pixels_rgb:
-        (M, 2) float64 where those points appear in the RGB image (column, row; distortion
-        applied), for drawing the stroke over the image.
+        (M, 2) float64 where those points appear in the image drawn on (column, row; the
+        camera's distortion applied), for drawing the stroke over the image.
     length_m:
         Length of the stroke along the surface, metres.
     """
@@ -291,18 +291,20 @@ def drawn_stroke_for_config(
 ) -> DrawnStroke:
     """:func:`drawn_stroke` on the RGB camera of the cell ``config`` describes.
 
-    ``image_size`` (width, height) is the size of the image the pixels were drawn on; pixels
-    are scaled to the camera's size when it differs (``pixels_rgb`` of the result are in the
-    camera's). ``target`` reuses a :class:`DrawingTarget` built for the same config.
+    ``image_size`` (width, height) is the size of the image the pixels were drawn on (None:
+    the camera's); pixels are scaled to the camera's size when it differs, and the result's
+    ``pixels_rgb`` back to the image's. ``target`` reuses a :class:`DrawingTarget` built for
+    the same config.
     """
     target = target or DrawingTarget.from_config(config)
     uv = _as_pixels(pixels_rgb)
     cam = target.camera
-    if image_size is not None and tuple(image_size) != (cam.width, cam.height):
-        w, h = image_size
-        # pixel centres at integers: the image edges are at -0.5 and size - 0.5
-        uv = (uv + 0.5) * np.array([cam.width / w, cam.height / h]) - 0.5
-    return drawn_stroke(uv, cam, target.T_world_rgb, target.meshes)
+    if image_size is None or tuple(image_size) == (cam.width, cam.height):
+        return drawn_stroke(uv, cam, target.T_world_rgb, target.meshes)
+    # pixel centres at integers: the image edges are at -0.5 and size - 0.5
+    scale = np.array([cam.width / image_size[0], cam.height / image_size[1]], dtype=np.float64)
+    stroke = drawn_stroke((uv + 0.5) * scale - 0.5, cam, target.T_world_rgb, target.meshes)
+    return replace(stroke, pixels_rgb=(stroke.pixels_rgb + 0.5) / scale - 0.5)
 
 
 __all__ = [
