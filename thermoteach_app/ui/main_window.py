@@ -54,14 +54,17 @@ from thermoteach_app.ui.edit_page import EditPage
 from thermoteach_app.ui.robot_dialogs import ExportDialog, RobotSettingsDialog
 from thermoteach_app.ui.run_page import RunPage
 from thermoteach_app.ui.sources import (
+    DRAWN_STROKE,
     RECORDING,
     SIMULATED,
     SourceSpec,
+    drawing_key,
+    map_drawing,
     open_recording,
     open_simulated_take,
 )
 from thermoteach_app.ui.status_strip import StatusStripWidget
-from thermoteach_app.ui.teach_page import DEFAULT_SPEED_MM_S, TeachPage
+from thermoteach_app.ui.teach_page import DEFAULT_SPEED_MM_S, DRAW_HINT, TeachPage
 from thermoteach_app.ui.workers import FrameWorker, LiveEstimateWorker, SourceOpener, TaskWorker
 
 WINDOW_TITLE = "ThermoTeach"
@@ -144,6 +147,9 @@ class MainWindow(QMainWindow):
         self._task: TaskWorker | None = None
         self._live_worker: LiveEstimateWorker | None = None
         self._live_rig = None
+        #: The accepted drawn stroke (a core DrawnStroke) and the drawing key of the cell it was drawn on.
+        self._drawn = None
+        self._drawn_key: Any = None
         self.processing = processing or ProcessingConfig()
         self.teach_session: TeachSession | None = None
         self.edit_model = EditModel()
@@ -199,6 +205,9 @@ class MainWindow(QMainWindow):
         bind(self, self.thermal_display.changed, self._on_thermal_range_changed)
         self.controls.cancel_requested.connect(self.cancel_processing)
         self.controls.stroke_box.currentIndexChanged.connect(self._save_teach_settings)
+        self.controls.stroke_box.currentIndexChanged.connect(self._sync_drawing_overlay)
+        self.controls.clear_drawing_button.clicked.connect(self.clear_drawing)
+        self.views.rgb_view.image_view.stroke_drawn.connect(self._on_stroke_drawn)
         self.controls.speed_box.valueChanged.connect(self._save_teach_settings)
         self.worker.running_changed.connect(self._on_running_changed)
         self.session.analyse_object = self.thermal_display.mode == "object"
@@ -316,7 +325,8 @@ class MainWindow(QMainWindow):
             pass
 
     def _save_teach_settings(self, *_: Any) -> None:
-        self.settings.setValue(app_settings.TEACH_STROKE, self.controls.stroke)
+        if self.controls.stroke != DRAWN_STROKE:  # a drawing belongs to this run of the app
+            self.settings.setValue(app_settings.TEACH_STROKE, self.controls.stroke)
         self.settings.setValue(app_settings.TEACH_SPEED, self.controls.speed_box.value())
 
     # -- session events ------------------------------------------------------------------
@@ -384,12 +394,58 @@ class MainWindow(QMainWindow):
             hint = "Preparing the simulated finger's stroke\N{HORIZONTAL ELLIPSIS}"
         elif kind == SIMULATED:
             hint = (
-                "Pick a stroke and a speed, then press Record: the simulated finger performs it, "
-                "the recording stops by itself at its end."
+                "Pick a stroke (or drag over the object in the RGB pane to draw one) and a speed, "
+                "then press Record: the simulated finger performs it, the recording stops by itself "
+                "at its end."
             )
         else:
             hint = "Press Record, stroke the work object with one finger, press Stop."
         self.controls.set_hint(hint)
+        can_draw = self._can_draw()
+        self.views.rgb_view.image_view.set_drawing_enabled(can_draw, DRAW_HINT if can_draw else "")
+
+    # -- a stroke drawn over the RGB image (simulated cell) -------------------------------
+    def _can_draw(self) -> bool:
+        spec = self._spec
+        return (
+            spec is not None
+            and spec.kind == SIMULATED
+            and spec.simulation is not None
+            and self.session.sensor is not None
+            and not (self.session.is_recording or self._take_pending or self.is_processing or self.is_opening)
+        )
+
+    def _on_stroke_drawn(self, pixels: Any) -> None:
+        """Map a drawing finished on the RGB pane onto the object (a ray cast: milliseconds, GUI thread)."""
+        view = self.views.rgb_view.image_view
+        image = view.image()
+        if not self._can_draw() or image is None or self._spec is None:
+            self._sync_drawing_overlay()
+            return
+        simulation = self._spec.simulation
+        try:
+            drawn = map_drawing(simulation, pixels, (image.width(), image.height()))
+        except ThermoTeachError as exc:
+            self._sync_drawing_overlay()  # the drawing is discarded; an earlier one stays
+            self.show_error("Cannot use the drawing", str(exc))
+            return
+        self._drawn, self._drawn_key = drawn, drawing_key(simulation)
+        self.controls.set_drawn_stroke(drawn.as_config_polyline(), drawn.length_m)
+        self._sync_drawing_overlay()
+        self.statusBar().showMessage(
+            f"drawn stroke: {1e3 * drawn.length_m:.0f} mm on the object; press Record to perform it", 8000
+        )
+
+    def clear_drawing(self) -> None:
+        """Forget the drawn stroke (its overlay and the "Drawn" entry)."""
+        self._drawn, self._drawn_key = None, None
+        self.controls.set_drawn_stroke(None)
+        self._sync_drawing_overlay()
+
+    def _sync_drawing_overlay(self, *_: Any) -> None:
+        """Show the drawn stroke over the RGB image while it is the stroke chosen."""
+        shown = self._drawn is not None and self.controls.stroke == DRAWN_STROKE
+        self.views.rgb_view.image_view.set_overlay(self._drawn.pixels_rgb if shown else None)
 
     # -- sources -------------------------------------------------------------------------
     def start(self) -> None:
@@ -457,6 +513,13 @@ class MainWindow(QMainWindow):
 
     def _install(self, spec: SourceSpec) -> None:
         self._spec = spec
+        if (
+            self._drawn is not None
+            and spec.kind == SIMULATED
+            and spec.simulation is not None
+            and drawing_key(spec.simulation) != self._drawn_key
+        ):
+            self.clear_drawing()  # drawn on another object or camera placement
         self.session.set_sensor(spec.sensor, source=spec.description, reopen=spec.reopen)
         status = self.status_model
         changes: dict[str, Any] = {"source_kind": spec.kind, "source": spec.description}
@@ -552,11 +615,17 @@ class MainWindow(QMainWindow):
             return False
         if spec.kind == SIMULATED and spec.simulation is not None:
             stroke, speed = self.controls.stroke, self.controls.speed_m_s
+            polyline = self.controls.drawn_polyline_object_m if stroke == DRAWN_STROKE else None
+            if stroke == DRAWN_STROKE and polyline is None:
+                self.show_error(
+                    "Cannot record", "no drawn stroke: drag over the object in the RGB pane first"
+                )
+                return False
             simulation = spec.simulation
             self._take_pending = True
             self.open_source(
-                lambda: open_simulated_take(simulation, stroke, speed),
-                f"simulated {stroke} stroke",
+                lambda: open_simulated_take(simulation, stroke, speed, polyline),
+                f"simulated {'drawn' if stroke == DRAWN_STROKE else stroke} stroke",
                 on_opened=self._begin_take,
             )
             return True

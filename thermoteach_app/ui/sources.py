@@ -21,6 +21,8 @@ from thermoteach_app.errors import InputFileError, ThermoTeachError
 SIMULATED, RECORDING, DEVICES = "simulated cell", "recording", "real devices"
 #: Strokes the simulated finger can perform on Record.
 STROKE_PRESETS = ("line", "arc", "zigzag", "spiral")
+#: The simulator's stroke for a path drawn over the RGB image (``SimulationConfig.stroke``).
+DRAWN_STROKE = "polyline"
 
 
 @dataclass(frozen=True)
@@ -117,34 +119,76 @@ def open_simulated_cell(
     return SourceSpec(reopen(), description, reopen, SIMULATED, config)
 
 
-def open_simulated_take(base: Any, stroke: str, speed_m_s: float) -> SourceSpec:
+def open_simulated_take(
+    base: Any, stroke: str, speed_m_s: float, polyline_object_m: Any = None
+) -> SourceSpec:
     """One take of the simulated finger: ``base`` (a ``SimulationConfig``) with ``stroke`` and speed, played once.
 
     The cell renders hover, approach, the stroke, lift-off and a short tail, then ends, so
-    that Record captures exactly one stroke.
+    that Record captures exactly one stroke. For ``stroke="polyline"`` (a drawn stroke, see
+    :func:`map_drawing`) ``polyline_object_m`` holds its (x, y) points in metres in the object frame.
 
     Raises
     ------
     ThermoTeachError
-        If the stroke or speed is not valid for the simulator.
+        If the stroke, polyline or speed is not valid for the simulator.
     """
     cell_cls = _import_attr(
         "thermoteach_app.core.sensors.simulated.cell", "SimulatedCell", "the simulated cell"
     )
     from dataclasses import replace
 
+    changes: dict[str, Any] = {"stroke": stroke, "speed_m_s": float(speed_m_s)}
+    if stroke == DRAWN_STROKE:
+        if polyline_object_m is None:
+            raise ThermoTeachError("simulated take: no drawn stroke (draw one on the RGB image first)")
+        changes["polyline_object_m"] = polyline_object_m
     try:
-        config = replace(base, stroke=stroke, speed_m_s=float(speed_m_s))
+        config = replace(base, **changes)
     except (TypeError, ValueError) as exc:
         raise ThermoTeachError(f"simulated take: {exc}") from exc
 
     def reopen() -> Sensor:
         return cell_cls(config, looping=False)
 
+    try:
+        sensor = reopen()
+    except ValueError as exc:  # a polyline that leaves the object: its message names the point
+        raise ThermoTeachError(f"simulated take: {exc}") from exc
+    name = "drawn" if stroke == DRAWN_STROKE else stroke
     description = (
-        f"simulated cell: {config.object}, {stroke} stroke at {1e3 * config.speed_m_s:.0f} mm/s (take)"
+        f"simulated cell: {config.object}, {name} stroke at {1e3 * config.speed_m_s:.0f} mm/s (take)"
     )
-    return SourceSpec(reopen(), description, reopen, SIMULATED, config)
+    return SourceSpec(sensor, description, reopen, SIMULATED, config)
+
+
+def map_drawing(base: Any, pixels_rgb: Any, image_size: tuple[int, int]) -> Any:
+    """A stroke drawn on the simulated cell's RGB image, mapped onto its work object.
+
+    ``base`` is the cell's ``SimulationConfig``, ``pixels_rgb`` the (N, 2) drawn (column, row)
+    pixels of an image of ``image_size`` (width, height). Returns the core ``DrawnStroke``
+    (``polyline_object_m`` for :func:`open_simulated_take`, ``pixels_rgb`` for the overlay).
+    A ray cast of the drawn pixels: milliseconds, fine on the GUI thread.
+
+    Raises
+    ------
+    ThermoTeachError
+        The drawing is too short, leaves the object or has too few points (the message says
+        which), or the simulator is not installed.
+    """
+    mapper = _import_attr(
+        "thermoteach_app.core.sensors.simulated.drawn", "drawn_stroke_for_config", "drawing a stroke"
+    )
+    return mapper(pixels_rgb, base, image_size)
+
+
+def drawing_key(base: Any) -> Any:
+    """What a drawing on the simulated cell ``base`` depends on (its object and RGB camera).
+
+    A drawing stays valid while the key stays the same.
+    """
+    key = _import_attr("thermoteach_app.core.sensors.simulated.drawn", "drawing_key", "drawing a stroke")
+    return key(base)
 
 
 def open_recording(path: str | Path, loop: bool = True) -> SourceSpec:

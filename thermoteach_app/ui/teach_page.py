@@ -34,7 +34,7 @@ from thermoteach_app.core.session import LiveSession
 from thermoteach_app.core.thermal_display import ThermalDisplay
 from thermoteach_app.ui.binding import bind, unbind
 from thermoteach_app.ui.sensor_view import SensorViewsWidget
-from thermoteach_app.ui.sources import STROKE_PRESETS
+from thermoteach_app.ui.sources import DRAWN_STROKE, STROKE_PRESETS
 from thermoteach_app.ui.thermal_controls import ThermalRangeWidget
 
 if TYPE_CHECKING:
@@ -43,6 +43,10 @@ if TYPE_CHECKING:
 #: Finger speeds the simulated take offers (mm/s): a calm teaching stroke is 20 to 50.
 SPEED_RANGE_MM_S = (5.0, 150.0)
 DEFAULT_SPEED_MM_S = 30.0
+#: How the stroke box names a stroke drawn over the RGB image.
+DRAWN_LABEL = "Drawn"
+#: Shown over the RGB image while the technician can draw there.
+DRAW_HINT = "Drag over the object to draw a stroke"
 
 
 def format_elapsed(seconds: float) -> str:
@@ -120,7 +124,14 @@ class TeachControlsWidget(QFrame):
         self.stroke_box = QComboBox()
         for name in STROKE_PRESETS:
             self.stroke_box.addItem(name.capitalize(), name)
-        self.stroke_box.setToolTip("The stroke the simulated finger performs when you press Record")
+        self.stroke_box.setToolTip(
+            "The stroke the simulated finger performs when you press Record; drag over the object "
+            "in the RGB pane to draw your own ('Drawn')"
+        )
+        self._drawn: tuple[tuple[float, float], ...] | None = None
+        self.clear_drawing_button = QPushButton("Clear drawing")
+        self.clear_drawing_button.setToolTip("Forget the stroke drawn over the RGB image")
+        self.clear_drawing_button.setEnabled(False)
         self.speed_box = QDoubleSpinBox()
         self.speed_box.setRange(*SPEED_RANGE_MM_S)
         self.speed_box.setDecimals(0)
@@ -137,6 +148,7 @@ class TeachControlsWidget(QFrame):
         sim.addWidget(self.stroke_box, 1, 1)
         sim.addWidget(QLabel("Speed"), 2, 0)
         sim.addWidget(self.speed_box, 2, 1)
+        sim.addWidget(self.clear_drawing_button, 1, 2)
 
         self.progress_label = QLabel("")
         self.progress_bar = QProgressBar()
@@ -185,6 +197,32 @@ class TeachControlsWidget(QFrame):
     @property
     def speed_m_s(self) -> float:
         return self.speed_box.value() / 1000.0
+
+    @property
+    def drawn_polyline_object_m(self) -> tuple[tuple[float, float], ...] | None:
+        """The drawn stroke's (x, y) points (m, object frame) the "Drawn" entry performs, or None."""
+        return self._drawn
+
+    def set_drawn_stroke(
+        self, polyline_object_m: tuple[tuple[float, float], ...] | None, length_m: float = 0.0
+    ) -> None:
+        """Add (and select) the "Drawn" stroke performing ``polyline_object_m``; None removes it (back to a preset)."""
+        self._drawn = polyline_object_m
+        index = self.stroke_box.findData(DRAWN_STROKE)
+        if polyline_object_m is None:
+            if index >= 0:
+                self.stroke_box.removeItem(index)  # the box selects a neighbouring preset
+        else:
+            if index < 0:
+                self.stroke_box.addItem(DRAWN_LABEL, DRAWN_STROKE)
+                index = self.stroke_box.count() - 1
+            self.stroke_box.setItemData(
+                index,
+                f"Your drawn stroke, {1e3 * length_m:.0f} mm on the object",
+                Qt.ItemDataRole.ToolTipRole,
+            )
+            self.stroke_box.setCurrentIndex(index)
+        self.clear_drawing_button.setEnabled(polyline_object_m is not None and not self.live.is_recording)
 
     def set_simulated(self, simulated: bool) -> None:
         """Show the simulated finger's choices only when the source is the simulated cell."""
@@ -239,6 +277,7 @@ class TeachControlsWidget(QFrame):
         self._sync_button()
         self.stroke_box.setEnabled(not recording)
         self.speed_box.setEnabled(not recording)
+        self.clear_drawing_button.setEnabled(self._drawn is not None and not recording)
         self._refresh_figures()
 
     def _on_frame(self, frame: Frame, truth: FrameTruth | None) -> None:
