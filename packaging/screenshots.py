@@ -4,7 +4,8 @@
 
 Drives the real main window on the simulated cell, as a technician would: the Calibrate step,
 the live Teach step (heat trace in "trace" range, and the same frame in the old whole-frame
-range for comparison), a take being recorded (a zigzag performed by the simulated finger), its
+range for comparison), a stroke drawn with the mouse over the RGB pane (and the simulated finger
+performing it), a take being recorded (a zigzag performed by the simulated finger), its
 processing, the Edit step with the 3D view, the checked path and a failing waypoint selected,
 the robot playback, the export dialog (refused while waypoints fail; then after the failing
 waypoints are deleted) and the Run step with the simulated arm moving. Settings and
@@ -35,6 +36,11 @@ def main() -> int:
         type=Path,
         default=None,
         help="render only the Edit, playback, export and Run screens, of this session folder (no new take)",
+    )
+    p.add_argument(
+        "--drawn-only",
+        action="store_true",
+        help="render only the live Teach step with a drawn stroke (app-teach-drawn*.png), then stop",
     )
     args = p.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="thermoteach-shots-"))
@@ -106,6 +112,16 @@ def main() -> int:
         wait(lambda: results, 300, "the session")
         return edit_screens(window, shot, pause, wait, session)
 
+    if args.drawn_only:
+        wait(lambda: session.frame is not None and session.frame.index >= 30, 180, "the live view")
+        draw_screens(window, shot, pause, wait, session)
+        # a live estimate stopped while numba compiles (its first frame) may outlast its stop
+        # timeout: give its thread time to end before the application goes
+        pause(5.0)
+        window.close()
+        session.close()
+        return 0
+
     # 1. Calibrate
     window.tabs.setCurrentWidget(window.calibrate_page)
     shot(window, "app-calibrate.png")
@@ -132,6 +148,7 @@ def main() -> int:
     shot(thermal, "thermal-object-range.png")
     window.thermal_display.update(mode="trace")
     window.play_action.setChecked(True)
+    draw_screens(window, shot, pause, wait, session)
 
     # 3. a take: the simulated finger performs the preset while Record captures it
     c = window.controls
@@ -150,6 +167,51 @@ def main() -> int:
         raise SystemExit(f"screenshots: processing failed: {window.last_error}")
     pause(1.0)
     return edit_screens(window, shot, pause, wait, session)
+
+
+def draw_screens(window, shot, pause, wait, session) -> None:
+    """A stroke drawn with the mouse over the RGB pane (a wave across the plate), then the finger performing it.
+
+    The mouse goes through the pixels where the wave's points appear (the core's own mapping
+    back), as a technician's drag would; the take is cancelled once the finger is half-way.
+    """
+    import numpy as np
+    from PySide6.QtCore import QPoint, QPointF, Qt
+    from PySide6.QtTest import QTest
+
+    from thermoteach_app.core.sensors.simulated.drawn import DrawingTarget
+
+    window.play_action.setChecked(False)
+    pause(0.5)
+    view = window.views.rgb_view.image_view
+    target = DrawingTarget.from_config(window._spec.simulation)
+    x = np.linspace(-0.10, 0.10, 40)
+    wave = np.column_stack([x, 0.035 * np.sin(np.pi * x / 0.08), np.full(x.size, 0.01)])
+    uv, _ = target.camera.project(target.T_world_rgb.inverse().apply(wave))
+    rect, image = view.image_rect(), view.image()
+    sx, sy = rect.width() / image.width(), rect.height() / image.height()
+    pts = [QPointF(rect.x() + (u + 0.5) * sx, rect.y() + (v + 0.5) * sy).toPoint() for u, v in uv]
+    left, none = Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier
+    QTest.mousePress(view, left, none, pts[0])
+    for q in pts[1:]:
+        QTest.mouseMove(view, q)
+    QTest.mouseRelease(view, left, none, pts[-1])
+    if window.controls.stroke != "polyline":
+        raise SystemExit(f"screenshots: the drawing was refused: {window.last_error}")
+    QTest.mouseMove(view, QPoint(pts[-1].x(), pts[-1].y()))
+    shot(window, "app-teach-drawn.png")
+
+    # the finger performs it (the thermal range follows the trace), then the take is dropped
+    window.controls.speed_box.setValue(40.0)
+    window.start_recording()
+    wait(lambda: session.is_recording and session.recorded_frames >= 55, 300, "the drawn take")
+    shot(window, "app-teach-drawn-recording.png")
+    window.stop_recording()
+    wait(lambda: window.is_processing, 60, "the processing")
+    window.cancel_processing()
+    wait(lambda: not window.is_processing and not window.is_opening, 300, "the cancelled processing")
+    window.clear_drawing()
+    window.play_action.setChecked(True)
 
 
 def edit_screens(window, shot, pause, wait, session) -> int:
