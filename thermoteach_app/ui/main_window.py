@@ -65,7 +65,13 @@ from thermoteach_app.ui.sources import (
 )
 from thermoteach_app.ui.status_strip import StatusStripWidget
 from thermoteach_app.ui.teach_page import DEFAULT_SPEED_MM_S, DRAW_HINT, TeachPage
-from thermoteach_app.ui.workers import FrameWorker, LiveEstimateWorker, SourceOpener, TaskWorker
+from thermoteach_app.ui.workers import (
+    FrameWorker,
+    LiveEstimateWorker,
+    SourceOpener,
+    TaskWorker,
+    wait_retired_threads,
+)
 
 WINDOW_TITLE = "ThermoTeach"
 RECORD_KEY = "F5"
@@ -996,6 +1002,7 @@ class MainWindow(QMainWindow):
         task, self._task = self._task, None
         if task is not None:
             task.wait()
+        wait_retired_threads()  # a live estimate still finishing its frame (it ends by itself)
         if self.autosaver is not None:
             self.autosaver.flush()
         self._disconnect_session()

@@ -33,6 +33,34 @@ STOP_TIMEOUT_S = 5.0
 #: takes 3 to 10 s on a loaded machine and cannot be interrupted.
 OPEN_TIMEOUT_S = 60.0
 
+#: Threads asked to stop that had not finished within their stop timeout (a frame still being
+#: estimated on a loaded machine). Qt aborts the process when a running QThread is destroyed, so
+#: a thread given up by its worker is kept referenced here until it has finished
+#: (:func:`retire_thread`, :func:`wait_retired_threads`).
+_RETIRED: list[QThread] = []
+
+
+def retire_thread(thread: QThread) -> None:
+    """Keep ``thread`` (already told to stop) alive until it finishes; drops finished ones."""
+    _RETIRED[:] = [t for t in _RETIRED if not t.isFinished()]
+    if not thread.isFinished():
+        _RETIRED.append(thread)
+
+
+def wait_retired_threads(timeout_s: float | None = None) -> bool:
+    """Wait for the retired threads to finish (each up to ``timeout_s``, None: without limit).
+
+    Returns True when none is left running. The window calls it on close, so that no running
+    thread is destroyed with the application.
+    """
+    for thread in list(_RETIRED):
+        if timeout_s is None:
+            thread.wait()
+        else:
+            thread.wait(int(timeout_s * 1000))
+    _RETIRED[:] = [t for t in _RETIRED if not t.isFinished()]
+    return not _RETIRED
+
 
 class _FrameThread(QThread):
     """Reads frames in ``run()``; talks to the GUI thread only through its signals.
@@ -164,6 +192,8 @@ class FrameWorker(QObject):
         if stopped:
             self._thread = None
             self.running_changed.emit(False)
+        else:
+            retire_thread(thread)  # kept alive past this worker until its read returns
         return stopped
 
     def pause(self) -> None:
@@ -465,8 +495,11 @@ class LiveEstimateWorker(QObject):
             return True
         thread.cancel.set()
         stopped = thread.wait(int(timeout_s * 1000))
-        if stopped:
-            self._thread = None
+        if not stopped:
+            # still finishing a frame's estimate: its events are ignored from now on (it is no
+            # longer ``self._thread``), and it is kept alive until it ends
+            retire_thread(thread)
+        self._thread = None
         return stopped
 
     @Slot(object, object)
