@@ -141,6 +141,20 @@ def test_touch_seen_straight_from_above_gives_a_contact_point():
     assert ring.step(0, 0.0, obj, np.full(len(obj), 22.0), hand) == []
 
 
+def test_a_surface_not_seen_near_the_contact_gives_no_fingertip():
+    # with the object's points within 16 mm of the contact hidden (finger, silhouette holes)
+    # the surface under the finger is extrapolated and the touch found; with none within
+    # 26 mm (3.25 radii) it would be a guess: no fingertip
+    obj, hand, contact, _ = seen_from(0.0)
+    r = np.hypot(obj[:, 0] - contact[0], obj[:, 1] - contact[1])
+    tip = find_fingertip(obj[r > 0.016], hand)
+    assert tip is not None and np.linalg.norm(tip.anchor - contact) < 0.001
+    assert find_fingertip(obj[r > 0.026], hand) is None
+    # the bound is in fitted finger radii: a wider allowance takes the extrapolation
+    wide = find_fingertip(obj[r > 0.026], hand, max_support_radii=3.5)
+    assert wide is not None and np.linalg.norm(wide.anchor - contact) < 0.002
+
+
 def test_no_hand_or_far_hand_gives_no_fingertip():
     obj, hand, _, _ = seen_from(0.0, gap_m=0.05)
     assert find_fingertip(obj, np.empty((0, 3))) is None

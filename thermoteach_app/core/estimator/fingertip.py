@@ -501,6 +501,7 @@ def find_fingertip(
     near_radius_m: float = 0.06,
     seed_reach_m: float = 0.02,
     max_seeds: int = 10,
+    max_support_radii: float = 2.5,
 ) -> Fingertip | None:
     """Fit the surface around the hand and the fingertip's capsule over it (see the module docstring).
 
@@ -557,6 +558,13 @@ def find_fingertip(
         this distance of an object point (default 20 mm: a touching fingertip's visible points
         lie up to 1.6 finger radii from the nearest visible object point when the 3D sensor
         looks along the normal), nearest first, at most ``max_seeds`` of them (default 10).
+    max_support_radii:
+        The anchor must lie within this many fitted finger radii of an object point the surface
+        was fitted to (default 2.5: 20 mm for an 8 mm finger). Seen along the normal the finger
+        and the holes at its silhouette hide a disc of 1.2 to 2 radii around the contact; a
+        surface extrapolated farther is not measured there (a hand whose points were labelled
+        object, seen on a held-out-like recording as a "touch" 33 mm from any object point,
+        85 mm off the stroke).
 
     Returns
     -------
@@ -664,6 +672,9 @@ def find_fingertip(
             # a finger rises from its tip
             return None
         anchor, normal = patch.foot(fit.center)
+        support = max_support_radii * fit.radius_m + coarse_spacing_m  # o_sub is on 2 mm cubes
+        if not np.any(np.sum((surface - anchor) ** 2, axis=1) <= support**2):
+            return None  # no surface seen within reach of the anchor: an extrapolation
         gap = float(np.dot(fit.center - anchor, normal)) - fit.radius_m
         if gap < -max_indent_m:
             # the tip sphere slid along the axis into the surface: a failed fit, not a deep press
