@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -25,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 from psygnal import Signal
 
-from thermoteach_app.core.frames import Frame, FrameTruth, Label, Rig
+from thermoteach_app.core.frames import Frame, FrameTruth, FusedCloud, Label, Rig
 
 if TYPE_CHECKING:
     from thermoteach_app.core.estimator.config import EstimatorConfig
@@ -118,6 +119,9 @@ class LiveEstimate:
         self._skipped = 0
         self._stage: dict[str, float] = {}
         self.wakeup = threading.Event()
+        #: Called in the worker with (frame index, fused cloud, labels, stage seconds) of each
+        #: frame estimated (the live 3D view: :meth:`LiveCloud.submit_fused`), or None.
+        self.on_fused: Callable[[int, FusedCloud, NDArray[np.int8], dict[str, float]], None] | None = None
 
     def submit(self, frame: Frame, truth: FrameTruth | None = None) -> None:
         """Offer a frame (any thread): it replaces a frame still waiting, which counts as skipped."""
@@ -150,10 +154,14 @@ class LiveEstimate:
         surface = cloud.xyz[labels == int(Label.OBJECT)]
         new = self._estimator.step(frame.index, frame.time_s, obj, temp, hand, pix, surface_points=surface)
         t3 = time.perf_counter()
+        stages = {"fusion": t1 - t0, "segmentation": t2 - t1, "estimator": t3 - t2}
         with self._lock:
             self._points += new
             self._done += 1
-            self._stage = {"fusion": t1 - t0, "segmentation": t2 - t1, "estimator": t3 - t2}
+            self._stage = stages
+        on_fused = self.on_fused
+        if on_fused is not None:
+            on_fused(frame.index, cloud, labels, dict(stages))
         return self.snapshot()
 
     def finish(self) -> LivePoints:
