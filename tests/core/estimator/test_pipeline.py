@@ -435,3 +435,32 @@ def test_a_short_track_is_followed_only_while_its_prediction_is_sure():
         for p in pts:
             if p.source == "hidden":
                 assert abs(p.position[0] - truth_x[p.frame_index]) < 0.002
+
+
+def test_contact_is_the_inverse_variance_mean_of_anchor_and_heat_across_the_track():
+    # the trace runs 2 mm beside the fingertip (a heat point the anchor disagrees with): the
+    # contact point lies at weight * 2 mm, weight = sa^2 / (sa^2 + sh^2), along the track at
+    # the anchor
+    offset = 0.002
+    frames = []
+    for i in range(24):
+        fx = -0.04 + 0.003 * i
+        obj = visible(plane_points(0.07, 0.0007, jitter_m=1e-4, seed=i), (fx, 0.0))
+        t = trace_temperature(obj - np.array([0.0, offset, 0.0]), fx)
+        frames.append((i, i / 10.0, obj, t, capsule_finger_points((fx, 0.0), spacing_m=0.001)))
+
+    def lateral(**sigmas):
+        pts = run(frames, EstimatorConfig(method="divergence", **sigmas))
+        assert len(pts) >= 15
+        return np.median([p.position[1] for p in pts])
+
+    heat, anchor = lateral(heat_sigma_m=0.0), lateral(anchor_sigma_m=0.0)
+    assert abs(anchor) < 2e-4  # the capsule's foot: the finger's true contact, y = 0
+    assert heat == pytest.approx(offset, abs=3e-4)  # the trace's centre line
+    for sa, sh in ((0.0004, 0.001), (0.001, 0.001), (0.002, 0.001)):
+        w = sa**2 / (sa**2 + sh**2)
+        assert lateral(anchor_sigma_m=sa, heat_sigma_m=sh) == pytest.approx(
+            anchor + w * (heat - anchor), abs=5e-5
+        )
+    with pytest.raises(ValueError, match="both 0"):
+        EstimatorConfig(anchor_sigma_m=0.0, heat_sigma_m=0.0)

@@ -227,6 +227,22 @@ class EstimatorConfig:
         the likelihood's noise win where the prior is nil: at a stroke's first touch, whose trace
         is a few hundredths of a kelvin warm, an ambient point 14 mm away won. Default 4 mm, the
         footprint radius; 0 disables the bound.
+    anchor_sigma_m, heat_sigma_m:
+        With ``fingertip`` anchors and ``heat_refines="lateral"``: the standard uncertainties of
+        the two measurements of the contact across the track, the anchor's (the fitted
+        fingertip's foot, measured in the frame) and the heat trace's (the offset of the
+        posterior point or the ridge's vertex from the anchor). The contact point is their
+        inverse-variance weighted mean: the anchor moved by the heat's offset times
+        ``anchor_sigma_m**2 / (anchor_sigma_m**2 + heat_sigma_m**2)``. A predicted anchor (the
+        hand hides the finger) is not a measurement and takes the heat's whole offset, as a
+        ``ring`` anchor does. Defaults 0.4 mm and 1.0 mm (weight 0.14): on the simulated
+        stroke corpus the fingertip's foot lay 0.3-0.4 mm (mean) from the true stroke and the
+        heat's lateral point 0.7-0.9 mm, with 2-3 mm outliers on curves, where the track's
+        chord direction is least sure. The simulated fingertip is a rigid or slightly flattened
+        capsule, the model the fit assumes; a real finger's pad deforms, and on a real cell the
+        anchor's sigma should be measured (``bench/bench_stroke_corpus.py --set``) and raised.
+        ``heat_sigma_m=0``: the heat's offset whole (the estimator before this fusion);
+        ``anchor_sigma_m=0``: the anchor alone.
     travel_chord_m:
         The direction of travel at frame j is the chord between the anchors before and after
         j that lie at least this far from anchor j. Default 3 mm: ten times the anchor's
@@ -313,6 +329,8 @@ class EstimatorConfig:
     refine_radius_m: float = 0.004
     heat_refines: str = "lateral"
     heat_max_offset_m: float = 0.004
+    anchor_sigma_m: float = 0.0004
+    heat_sigma_m: float = 0.001
     travel_chord_m: float = 0.003
     lateral_slab_m: float = 0.006
     smooth_track: bool = True
@@ -382,6 +400,8 @@ class EstimatorConfig:
             "hand_margin_m",
             "surface_tolerance_m",
             "heat_max_offset_m",
+            "anchor_sigma_m",
+            "heat_sigma_m",
             "analysis_spacing_m",
             "pair_min_distance_m",
             "prior_weight",
@@ -395,6 +415,11 @@ class EstimatorConfig:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and value >= 0):
                 raise ValueError(f"EstimatorConfig.{name} must be a non-negative number, got {value!r}")
+        if self.anchor_sigma_m == 0 and self.heat_sigma_m == 0:
+            raise ValueError(
+                "EstimatorConfig.anchor_sigma_m and heat_sigma_m are both 0: "
+                "the fusion of anchor and heat is undefined"
+            )
         if self.prior_sigma_m is not None and not (
             isinstance(self.prior_sigma_m, int | float) and self.prior_sigma_m > 0
         ):

@@ -850,22 +850,29 @@ class ContactEstimator:
         to a millimetre, not the vertex of the ridge it holds. Without a usable parabola (too
         few points on it, not peaked, its vertex outside the points) the posterior point's
         offset is kept.
+
+        The contact point is then the inverse-variance weighted mean of the anchor and the
+        heat's point across the track: the anchor moved by the offset times
+        :meth:`_heat_weight` (``anchor_sigma_m``, ``heat_sigma_m``).
         """
         cfg = self.config
         a = prev.anchor.position
         bound = cfg.heat_max_offset_m if cfg.anchor_method == "fingertip" else 0.0
+        weight = self._heat_weight(prev)
         travel = self._travel_direction(prev)
         if travel is None:
-            return a.copy() if 0 < bound < float(np.linalg.norm(pos - a)) else pos
+            if 0 < bound < float(np.linalg.norm(pos - a)):
+                return a.copy()
+            return a + weight * (pos - a)
         n = prev.anchor.normal
         if n is None:
             n = surface_normal(prev.sphere_points, a, cfg.normal_radius_m)
         if n is None:
-            return pos
+            return a + weight * (pos - a)
         lateral = np.cross(n, travel)
         norm = float(np.linalg.norm(lateral))
         if norm < 0.5:  # the track runs along the normal: no tangent direction to keep
-            return pos
+            return a + weight * (pos - a)
         lateral /= norm
         offset = float(np.dot(pos - a, lateral))
         if pts is not None and likelihood is not None and cfg.lateral_slab_m > 0:
@@ -880,7 +887,21 @@ class ContactEstimator:
                 offset = vertex
         if 0 < bound < abs(offset):
             offset = 0.0  # the heat point lies beyond the finger's contact patch: not its trace
-        return a + offset * lateral
+        return a + weight * offset * lateral
+
+    def _heat_weight(self, prev: FrameState) -> float:
+        """Weight of the heat's offset from the anchor in the contact point, in [0, 1].
+
+        The inverse-variance weight ``anchor_sigma_m**2 / (anchor_sigma_m**2 + heat_sigma_m**2)``
+        for a fingertip anchor measured in its frame; 1 for a predicted anchor (the hand hid the
+        finger: only the heat measured the contact) and for ``ring`` anchors (the centroid of
+        the visible ring is not the contact).
+        """
+        cfg = self.config
+        if prev.predicted or cfg.anchor_method != "fingertip":
+            return 1.0
+        va, vh = cfg.anchor_sigma_m**2, cfg.heat_sigma_m**2
+        return va / (va + vh)
 
     def _sample_pending(
         self,
