@@ -4,7 +4,7 @@
 
 Drives the real main window on the simulated cell, as a technician would: the Calibrate step,
 the live Teach step (heat trace in "trace" range, and the same frame in the old whole-frame
-range for comparison), a stroke drawn with the mouse over the RGB pane (and the simulated finger
+range for comparison; the live 3D cloud coloured by RGB, temperature and surface Laplacian), a stroke drawn with the mouse over the RGB pane (and the simulated finger
 performing it), a take being recorded (a zigzag performed by the simulated finger), its
 processing, the Edit step with the 3D view, the checked path and a failing waypoint selected,
 the robot playback, the export dialog (refused while waypoints fail; then after the failing
@@ -42,6 +42,12 @@ def main() -> int:
         action="store_true",
         help="render only the live Teach step with a drawn stroke (app-teach-drawn*.png), then stop",
     )
+    p.add_argument(
+        "--live-only",
+        action="store_true",
+        help="render only the Calibrate step and the live Teach step (app-teach-live.png, the thermal "
+        "ranges, app-teach-3d-*.png), then stop",
+    )
     args = p.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="thermoteach-shots-"))
     os.environ.setdefault("QT_QPA_PLATFORM", "xcb")
@@ -53,6 +59,7 @@ def main() -> int:
 
     from thermoteach_app.core.session import LiveSession
     from thermoteach_app.ui.app import make_cell_status
+    from thermoteach_app.ui.cloud_view import LiveCloudView
     from thermoteach_app.ui.main_window import MainWindow
     from thermoteach_app.ui.path_view import PathView3D
     from thermoteach_app.ui.settings import configure_application
@@ -96,6 +103,7 @@ def main() -> int:
         sessions_root=tmp / "sessions",
         show_dialogs=False,
         view_factory=PathView3D,
+        cloud_view_factory=LiveCloudView,
     )
     window.resize(1560, 900)
     window.show()
@@ -147,6 +155,11 @@ def main() -> int:
     window.play_action.setChecked(False)
     shot(thermal, "thermal-object-range.png")
     window.thermal_display.update(mode="trace")
+    cloud_screens(window, shot, pause, wait, session)
+    if args.live_only:
+        window.close()
+        session.close()
+        return 0
     window.play_action.setChecked(True)
     draw_screens(window, shot, pause, wait, session)
 
@@ -167,6 +180,31 @@ def main() -> int:
         raise SystemExit(f"screenshots: processing failed: {window.last_error}")
     pause(1.0)
     return edit_screens(window, shot, pause, wait, session)
+
+
+def cloud_screens(window, shot, pause, wait, session) -> None:
+    """The live 3D pane late in the stroke, coloured by RGB, temperature and surface Laplacian."""
+    view = window.cloud_view
+    for mode in ("rgb", "temperature", "laplacian"):
+        view.set_mode(mode)
+        window.play_action.setChecked(True)
+        seen = session.frame.index if session.frame is not None else -1
+
+        def fresh(mode=mode, seen=seen) -> bool:
+            s = view.snapshot
+            return (
+                s is not None
+                and s.frame_index > seen
+                and (mode != "laplacian" or s.laplacian_k_per_m2 is not None)
+            )
+
+        wait(fresh, 120, f"the 3D cloud ({mode})")
+        window.play_action.setChecked(False)
+        pause(0.5)
+        if mode == "rgb":
+            shot(window, "app-teach-3d.png")
+        shot(view, f"app-teach-3d-{mode}.png")
+    view.set_mode("rgb")
 
 
 def draw_screens(window, shot, pause, wait, session) -> None:

@@ -160,6 +160,10 @@ class LiveSession:
         #: While recording, every frame written is also offered to this live contact estimate
         #: (:class:`~thermoteach_app.core.live_estimate.LiveEstimate`; it keeps the newest).
         self.live_estimate: Any = None
+        #: Every frame read is offered to this live 3D view's cloud
+        #: (:class:`~thermoteach_app.core.live_cloud.LiveCloud`; it keeps the newest), except
+        #: while a live estimate records, which hands its own fused frames over.
+        self.live_cloud: Any = None
 
     # -- state ---------------------------------------------------------------------------
     @property
@@ -248,12 +252,16 @@ class LiveSession:
             return None
         truth = sensor.truth()
         recorded = None
+        live = None
         with self._lock:
             if self._writer is not None:
                 recorded = self._write(frame, truth)
                 live = self.live_estimate
                 if live is not None:
                     live.submit(frame, truth)
+        cloud = self.live_cloud
+        if live is None and cloud is not None:
+            cloud.submit(frame, truth)
         object_range = self._analyse(sensor, frame, truth) if self.analyse_object else None
         return FrameUpdate(frame, truth, object_range, recorded)
 

@@ -171,6 +171,19 @@ def make_view_factory():  # noqa: ANN201 - a callable or None
     return PathView3D
 
 
+def make_cloud_view_factory():  # noqa: ANN201 - a callable or None
+    """The Teach step's live 3D view, or None where it cannot run (no OpenGL: the offscreen platform)."""
+    from PySide6.QtGui import QGuiApplication
+
+    if QGuiApplication.platformName() in ("offscreen", "minimal"):
+        return None
+    try:
+        from thermoteach_app.ui.cloud_view import LiveCloudView
+    except ImportError:
+        return None
+    return LiveCloudView
+
+
 def display_problem(environ: Mapping[str, str], platform: str) -> str | None:
     """Why the app cannot open a window here (no display on Linux), or None.
 
@@ -223,6 +236,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         status=make_cell_status(args),
         sessions_root=args.sessions,
         view_factory=make_view_factory(),
+        cloud_view_factory=make_cloud_view_factory(),
     )
     result = {"rc": 0}
 

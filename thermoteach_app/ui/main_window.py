@@ -112,6 +112,9 @@ class MainWindow(QMainWindow):
         How a take is processed (estimator method, segmentation, robot model).
     view_factory:
         Builds the Edit step's 3D view (``factory(edit_model, parent)``); None: no 3D view.
+    cloud_view_factory:
+        Builds the Teach step's live 3D view (``factory(thermal_display)``, a
+        :class:`~thermoteach_app.ui.cloud_view.LiveCloudView`); None: no live 3D view.
 
     Signals
     -------
@@ -137,6 +140,7 @@ class MainWindow(QMainWindow):
         sessions_root: Path | None = None,
         processing: ProcessingConfig | None = None,
         view_factory: Callable[..., QWidget] | None = None,
+        cloud_view_factory: Callable[..., QWidget] | None = None,
     ) -> None:
         super().__init__(parent)
         self.session = session
@@ -152,6 +156,9 @@ class MainWindow(QMainWindow):
         self._take_pending = False
         self._task: TaskWorker | None = None
         self._live_worker: LiveEstimateWorker | None = None
+        #: The live 3D view's cloud (a core LiveCloud) and the worker that fuses its frames.
+        self._cloud: Any = None
+        self._cloud_worker: LiveEstimateWorker | None = None
         self._live_rig = None
         #: The accepted drawn stroke (a core DrawnStroke) and the drawing key of the cell it was drawn on.
         self._drawn = None
@@ -174,7 +181,12 @@ class MainWindow(QMainWindow):
         self._make_actions()
         self.status_strip = StatusStripWidget(self.status_model)
         self.calibrate_page = CalibratePage(self.status_model)
-        self.teach_page = TeachPage(session, self.thermal_display, self.status_model, self.record_action)
+        self.cloud_view = cloud_view_factory(self.thermal_display) if cloud_view_factory else None
+        if self.cloud_view is not None:
+            self.cloud_view.on_mode_changed = self._on_cloud_mode_changed
+        self.teach_page = TeachPage(
+            session, self.thermal_display, self.status_model, self.record_action, cloud_view=self.cloud_view
+        )
         self.views = self.teach_page.views
         self.controls = self.teach_page.controls
         self.edit_page = EditPage(self.edit_model, view_factory=view_factory)
@@ -527,6 +539,7 @@ class MainWindow(QMainWindow):
         ):
             self.clear_drawing()  # drawn on another object or camera placement
         self.session.set_sensor(spec.sensor, source=spec.description, reopen=spec.reopen)
+        self._start_live_cloud(spec)
         status = self.status_model
         changes: dict[str, Any] = {"source_kind": spec.kind, "source": spec.description}
         if spec.calibration is not None:
@@ -665,6 +678,8 @@ class MainWindow(QMainWindow):
         # the rule of the processing after Stop: the simulator's labels where it has them
         segmentation = "classical" if self.processing.segmentation == "classical" else "truth"
         live = LiveEstimate(rig, EstimatorConfig(method=self.processing.method), segmentation)
+        if self._cloud is not None:
+            live.on_fused = self._cloud.submit_fused  # the 3D view shows the frames it fuses
         self._live_rig = rig
         bind(self, live.points_changed, self._on_live_points)
         self._live_worker = LiveEstimateWorker(live, self)
@@ -672,6 +687,7 @@ class MainWindow(QMainWindow):
             lambda message: self.statusBar().showMessage(f"live estimate stopped: {message}", 8000)
         )
         self.views.show_contact_points(None, None)
+        self.views.show_cloud_contact_points(None)
         self.controls.show_live_points(live.snapshot())
         self.session.live_estimate = live
         self._live_worker.start()
@@ -687,7 +703,51 @@ class MainWindow(QMainWindow):
 
     def _on_live_points(self, snapshot) -> None:  # noqa: ANN001 - a core LivePoints
         self.views.show_contact_points(snapshot.positions_sensor_m, self._live_rig)
+        self.views.show_cloud_contact_points(snapshot.positions_sensor_m)
         self.controls.show_live_points(snapshot)
+
+    # -- the live 3D view ----------------------------------------------------------------
+    def _start_live_cloud(self, spec: SourceSpec) -> None:
+        """Fuse and segment the source's frames for the live 3D view on a worker (core ``LiveCloud``)."""
+        from thermoteach_app.core.live_cloud import LiveCloud
+
+        self._stop_live_cloud()
+        view = self.cloud_view
+        if view is None:
+            return
+        view.show_snapshot(None)
+        view.show_contact_points(None)
+        rig = getattr(spec.sensor, "rig", None)
+        if rig is None:
+            return
+        segmentation = "classical" if self.processing.segmentation == "classical" else "truth"
+        cloud = LiveCloud(rig, segmentation)
+        cloud.laplacian = view.mode == "laplacian"
+        bind(self, cloud.cloud_changed, self._on_live_cloud)
+        self._cloud = cloud
+        self._cloud_worker = LiveEstimateWorker(cloud, self)
+        self._cloud_worker.failed.connect(
+            lambda message: self.statusBar().showMessage(f"live 3D view stopped: {message}", 8000)
+        )
+        self.session.live_cloud = cloud
+        self._cloud_worker.start()
+
+    def _stop_live_cloud(self) -> None:
+        self.session.live_cloud = None
+        worker, self._cloud_worker = self._cloud_worker, None
+        if worker is not None:
+            worker.stop()
+            unbind(worker.live.cloud_changed, self._on_live_cloud)
+        self._cloud = None
+
+    def _on_live_cloud(self, snapshot) -> None:  # noqa: ANN001 - a core CloudSnapshot
+        if self.cloud_view is not None:
+            self.cloud_view.set_object_range(self.session.object_range_c)
+            self.cloud_view.show_snapshot(snapshot)
+
+    def _on_cloud_mode_changed(self, mode: str) -> None:
+        if self._cloud is not None:
+            self._cloud.laplacian = mode == "laplacian"
 
     def stop_recording(self) -> None:
         """Stop the take's recording and process it (contact path, robot path, checks) in a worker."""
@@ -999,6 +1059,7 @@ class MainWindow(QMainWindow):
         self.worker.stop()
         self.session.stop_recording()
         self._stop_live_estimate()
+        self._stop_live_cloud()
         task, self._task = self._task, None
         if task is not None:
             task.wait()

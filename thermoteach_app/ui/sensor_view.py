@@ -198,16 +198,44 @@ class ThermalView(SensorPane):
 
 
 class SensorViewsWidget(QWidget):
-    """The three live panes side by side (in a splitter the operator can resize)."""
+    """The three live panes side by side, or two by two with a 3D pane (splitters the operator can resize).
 
-    def __init__(self, session: LiveSession, parent=None, display: ThermalDisplay | None = None) -> None:
+    Parameters
+    ----------
+    session:
+        The live session the panes show.
+    display:
+        The thermal display range (shared with its controls).
+    cloud_view:
+        The live 3D pane (:class:`~thermoteach_app.ui.cloud_view.LiveCloudView`), or None
+        (no OpenGL): with it the panes are RGB and thermal above, depth and 3D below.
+    """
+
+    def __init__(
+        self,
+        session: LiveSession,
+        parent=None,
+        display: ThermalDisplay | None = None,
+        cloud_view: QWidget | None = None,
+    ) -> None:
         super().__init__(parent)
         self.rgb_view = RgbView(session)
         self.depth_view = DepthView(session)
         self.thermal_view = ThermalView(session, display=display)
-        self.splitter = QSplitter(Qt.Orientation.Horizontal)
-        for pane in self.panes:
-            self.splitter.addWidget(pane)
+        self.cloud_view = cloud_view
+        if cloud_view is None:
+            self.splitter = QSplitter(Qt.Orientation.Horizontal)
+            for pane in self.panes:
+                self.splitter.addWidget(pane)
+        else:
+            self.splitter = QSplitter(Qt.Orientation.Vertical)
+            rows = ((self.rgb_view, self.thermal_view), (self.depth_view, cloud_view))
+            for row in rows:
+                split = QSplitter(Qt.Orientation.Horizontal)
+                for pane in row:
+                    split.addWidget(pane)
+                split.setChildrenCollapsible(False)
+                self.splitter.addWidget(split)
         self.splitter.setChildrenCollapsible(False)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(4, 4, 4, 4)
@@ -232,6 +260,14 @@ class SensorViewsWidget(QWidget):
         uv, _ = rig.depth_camera.project(np.asarray(points_sensor_m, dtype=np.float64))
         self.depth_view.image_view.set_markers(uv)
 
+    def show_cloud_contact_points(self, points_sensor_m: np.ndarray | None) -> None:
+        """The contact points in the 3D pane, if there is one (N, 3; metres, 3D sensor frame)."""
+        if self.cloud_view is not None:
+            self.cloud_view.show_contact_points(points_sensor_m)
+
     def disconnect_session(self) -> None:
         for pane in self.panes:
             pane.disconnect_session()
+        close = getattr(self.cloud_view, "close_view", None)
+        if close is not None:
+            close()

@@ -293,7 +293,7 @@ class TeachControlsWidget(QFrame):
 
 
 class TeachPage(QWidget):
-    """The live panes with the thermal range controls above and the teaching controls below."""
+    """The live panes (and the live 3D pane, if given) with the thermal range controls above and the teaching controls below."""
 
     def __init__(
         self,
@@ -302,10 +302,11 @@ class TeachPage(QWidget):
         status: CellStatus,
         record_action: QAction,
         parent: QWidget | None = None,
+        cloud_view: QWidget | None = None,
     ) -> None:
         super().__init__(parent)
         self.range_widget = ThermalRangeWidget(display)
-        self.views = SensorViewsWidget(live, display=display)
+        self.views = SensorViewsWidget(live, display=display, cloud_view=cloud_view)
         self.controls = TeachControlsWidget(live, status, record_action)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(4, 4, 4, 4)

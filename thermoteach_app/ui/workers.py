@@ -457,6 +457,9 @@ class _LiveEstimateThread(QThread):
 class LiveEstimateWorker(QObject):
     """The live contact estimate of a take on its own thread (:class:`~thermoteach_app.core.live_estimate.LiveEstimate`).
 
+    Also runs the live 3D view's :class:`~thermoteach_app.core.live_cloud.LiveCloud`, which
+    has the same protocol (``wakeup``, ``process_pending``, ``publish``).
+
     The frame reader only hands frames over (:meth:`LiveEstimate.submit`); this thread
     estimates the newest one whenever it is free, so a slow estimate skips frames instead of
     slowing the recording. Each snapshot is published on the ``LiveEstimate`` in the GUI
