@@ -147,5 +147,11 @@ def test_the_window_feeds_the_view_from_a_worker_and_during_a_take(qtbot, make_w
     assert snap.laplacian_k_per_m2 is None
     view.set_mode("laplacian")
     qtbot.waitUntil(lambda: view.snapshot.laplacian_k_per_m2 is not None, timeout=30000)
+    # another step shown: the frames are no longer fused for the view; back on Teach they are
+    cloud = window.session.live_cloud
+    window.tabs.setCurrentWidget(window.edit_page)
+    assert window.session.live_cloud is None
+    window.tabs.setCurrentWidget(window.teach_page)
+    assert window.session.live_cloud is cloud
     window.close()
     assert view._closed and window.session.live_cloud is None

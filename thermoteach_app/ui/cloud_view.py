@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 import pyvista as pv
 from numpy.typing import NDArray
+from PySide6.QtGui import QShowEvent
 from PySide6.QtWidgets import QCheckBox, QComboBox, QFrame, QHBoxLayout, QLabel, QVBoxLayout, QWidget
 from pyvistaqt import QtInteractor
 
@@ -144,6 +145,7 @@ class LiveCloudView(QFrame):
         self._object_range: tuple[float, float] | None = None
         self._closed = False
         self._framed = False
+        self._stale = False
 
         title = QLabel(self.title)
         title.setObjectName("paneTitle")
@@ -284,8 +286,18 @@ class LiveCloudView(QFrame):
         self.legend_label.setText(text)
 
     def _render(self) -> None:
-        if not self._closed:
-            self.plotter.render()
+        if self._closed:
+            return
+        if not self.isVisible():
+            self._stale = True  # rendered when shown: a hidden tab costs no software rendering
+            return
+        self._stale = False
+        self.plotter.render()
+
+    def showEvent(self, event: QShowEvent) -> None:  # noqa: N802 - Qt override
+        super().showEvent(event)
+        if self._stale:
+            self._render()
 
     # -- events ----------------------------------------------------------------------------
     def _on_mode_index(self, _index: int) -> None:

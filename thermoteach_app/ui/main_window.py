@@ -204,6 +204,7 @@ class MainWindow(QMainWindow):
         ):
             self.tabs.addTab(page, f"{i + 1}  {name}")
         self.tabs.setCurrentWidget(self.teach_page)
+        self.tabs.currentChanged.connect(self._sync_live_cloud_feed)
         central = QWidget()
         layout = QVBoxLayout(central)
         layout.setContentsMargins(0, 0, 0, 0)
@@ -729,8 +730,17 @@ class MainWindow(QMainWindow):
         self._cloud_worker.failed.connect(
             lambda message: self.statusBar().showMessage(f"live 3D view stopped: {message}", 8000)
         )
-        self.session.live_cloud = cloud
+        self._sync_live_cloud_feed()
         self._cloud_worker.start()
+
+    def _sync_live_cloud_feed(self, _index: int = -1) -> None:
+        """Offer the source's frames to the live 3D view only while the Teach step is shown.
+
+        Fusing and segmenting a frame for the view costs about 75 ms of a core at the app's
+        resolution (``bench/bench_live_cloud.py``), which the other steps do not need.
+        """
+        teach = self.tabs.currentWidget() is self.teach_page
+        self.session.live_cloud = self._cloud if teach else None
 
     def _stop_live_cloud(self) -> None:
         self.session.live_cloud = None
