@@ -7,7 +7,9 @@ UR5e and a UR10e at the rig's placement with the planning parameters ``check``/`
 Per stroke it measures:
 
 * contact accuracy: the estimator's contact points against the true stroke (mean, p95, max, mm);
-* coverage: the fraction of the true stroke's length within 3 mm of the robot's contact path;
+* coverage: the fraction of the true stroke's length within 3 mm of the robot's contact path,
+  and the stretches of the true stroke without a kept contact point within 3 mm
+  (``contact_gaps_mm``: start and end along the stroke, mm; 3 mm or longer);
 * outliers removed by the planner;
 * roll change about the tool axis between consecutive contact waypoints (max, p95, degrees),
   and the roll turned at the places where the finger rested (a pause, the rest at the end);
@@ -541,6 +543,7 @@ def measure(stroke: Stroke, folder: Path, contact: Any, speed_m_s: float) -> dic
             )
             seg = np.linalg.norm(np.diff(poly_base, axis=0), axis=1)
             r["coverage"] = float(np.sum(seg * (near[1:] & near[:-1])) / max(seg.sum(), 1e-12))
+            r["contact_gaps_mm"] = contact_gaps_mm(poly_base, kept)
             r["_plot"] = {
                 "truth": poly_base,
                 "contact": kept,
@@ -553,6 +556,40 @@ def measure(stroke: Stroke, folder: Path, contact: Any, speed_m_s: float) -> dic
     r["targets"] = targets(r)
     r["dev_causes"] = dev_causes(r)
     return r
+
+
+def contact_gaps_mm(
+    polyline_m: np.ndarray, points_m: np.ndarray, radius_m: float = COVERAGE_RADIUS_M, min_len_mm: float = 3.0
+) -> list[list[float]]:
+    """Stretches of the true stroke with no contact point within ``radius_m``: [start, end] in mm along it.
+
+    The polyline is sampled every 0.5 mm; stretches shorter than ``min_len_mm`` are left out
+    (the half-spacing between samples of a fast finger).
+    """
+    from scipy.spatial import cKDTree
+
+    poly = np.asarray(polyline_m, dtype=np.float64)
+    seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
+    s = np.r_[0.0, np.cumsum(seg)]
+    ss = np.arange(0.0, s[-1], 0.0005)
+    dense = np.column_stack([np.interp(ss, s, poly[:, k]) for k in range(3)])
+    pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
+    if not len(pts):
+        return [[0.0, round(1000 * float(s[-1]), 1)]]
+    far = cKDTree(pts).query(dense)[0] > radius_m
+    out, i = [], 0
+    while i < len(far):
+        if far[i]:
+            j = i
+            while j < len(far) and far[j]:
+                j += 1
+            a, b = 1000 * ss[i], 1000 * ss[j - 1]
+            if b - a >= min_len_mm:
+                out.append([round(float(a), 1), round(float(b), 1)])
+            i = j
+        else:
+            i += 1
+    return out
 
 
 def dev_causes(r: dict[str, Any]) -> dict[str, str]:

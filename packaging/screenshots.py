@@ -255,6 +255,19 @@ def draw_screens(window, shot, pause, wait, session) -> None:
 def edit_screens(window, shot, pause, wait, session) -> int:
     """The Edit step with a failing waypoint selected, the playback, the export dialog, the Run step."""
     page, edit = window.edit_page, window.path_edit
+    lifted = False
+    if edit is not None and edit.report.ok:
+        # every waypoint passes: the technician lifts one mid-path waypoint 5 mm out of the part
+        # (PageUp held, 10 steps of 0.5 mm), which fails the surface check, to show a failure
+        import numpy as np
+
+        from thermoteach_app.core.robot.path import CONTACT
+
+        contact = np.flatnonzero(np.asarray(edit.path.kinds) == CONTACT)
+        edit.select([int(contact[len(contact) // 2])])
+        for k in range(10):
+            page.nudge("normal", 1, repeat=k > 0)
+        lifted = not edit.report.ok
     if edit is not None and page.failure_list.count():
         # the editor with a failing waypoint selected: its reason in the list, the marker in 3D
         page.failure_list.setCurrentRow(0)
@@ -278,7 +291,16 @@ def edit_screens(window, shot, pause, wait, session) -> int:
         dialog.name_edit.setText("glue pass 1")
         shot(dialog, "app-export-refused.png" if not dialog.save_button.isEnabled() else "app-export.png")
         dialog.reject()
-        if edit is not None and not edit.report.ok:
+        if edit is not None and lifted:
+            # the lift undone (Ctrl+Z: the held key was one step), the path passes again
+            page.undo_stack.undo()
+            pause(0.3)
+            if edit.report.ok:
+                dialog = window.open_export_dialog()
+                dialog.name_edit.setText("glue pass 1")
+                shot(dialog, "app-export.png")
+                dialog.reject()
+        elif edit is not None and not edit.report.ok:
             # the technician splits each failing turn in two: a waypoint inserted before each
             # failing one (halfway, its orientation slerped) halves the turn between them
             for i in sorted(edit.report.failing_indices.tolist(), reverse=True):
