@@ -96,7 +96,85 @@ def test_phantoms_and_outliers_are_not_hands():
     assert not np.any(seg(cloud) == Label.HAND)
 
 
-def test_first_frame_reports_no_hand_without_a_background():
-    # the background is unknown in the first frame: no point is raised, nothing is a hand
-    cloud, _ = scene(finger=(60, 80, 10))
-    assert not np.any(ClassicalSegmenter()(cloud) == Label.HAND)
+def two_part_hand(frame):
+    """A finger that covers the same pixels from the first frame on, and from frame 1 a palm
+    (another disc, 20 mm in front of the plate it hid, not linked to the finger)."""
+    finger, truth = scene(finger=(60, 80, 10), trace=(60, 40, 12))
+    if frame == 0:
+        return finger, truth
+    both, palm_truth = scene(finger=(60, 120, 12))
+    xyz, rgb = finger.xyz.copy(), finger.rgb.copy()
+    m = palm_truth.reshape(-1) == Label.HAND
+    xyz[m], rgb[m] = both.xyz[m], both.rgb[m]
+    temp = finger.temperature_c.copy()
+    temp[m] = 33.0
+    cloud = FusedCloud(xyz, rgb, temp, finger.rgb_valid, finger.thermal_valid, finger.pixel_index)
+    return cloud, np.where(palm_truth == Label.HAND, palm_truth, truth)
+
+
+def test_a_finger_whose_pixels_never_showed_the_plate_is_found_by_the_plate_around_it():
+    # the finger's pixels have the finger itself as their background (the farthest range seen),
+    # nothing is in front of it; the palm is in front of the plate it hid. Once the palm is
+    # seen, the plate around the finger shows it 20 mm in front of the surface
+    seg = ClassicalSegmenter()
+    cloud, truth = two_part_hand(0)
+    assert not np.any(seg(cloud) == Label.HAND)  # the first frame: no background, no hand
+    for k in (1, 2):
+        cloud, truth = two_part_hand(k)
+        lab = seg(cloud)
+        finger = scene(finger=(60, 80, 10))[1].reshape(-1) == Label.HAND
+        np.testing.assert_array_equal(seg.background.height(cloud)[finger], 0.0)
+        assert np.array_equal(lab.reshape(H, W) == Label.HAND, truth == Label.HAND)
+    # without the surface test (the segmentation before it) the finger was lost
+    from thermoteach_app.core.segmentation.classical import _grow
+
+    hand = finger.copy()
+    assert not _grow(cloud.xyz, hand, hand, 0.003, np.zeros(H * W, bool))[0].any()
+
+
+def test_a_phantom_from_the_first_frame_stays_object():
+    # skin-coloured and warm in the plate from the first frame on: it stands out of nothing
+    seg = ClassicalSegmenter()
+    for _ in range(2):
+        cloud, _ = scene(phantom=(30, 30, 6))
+        assert not np.any(seg(cloud) == Label.HAND)
+
+
+def test_a_finger_on_a_tilted_plate_stands_out_of_its_plane():
+    # the plate tilted 30 degrees about x, a patch 12 mm in front of it along the plate's
+    # normal: heights against the tilted plate, not against the sensor's image plane
+    from thermoteach_app.core.segmentation.classical import surface_heights
+
+    rng = np.random.default_rng(3)
+    u, v = rng.uniform(-0.05, 0.05, (2, 4000))
+    t = np.radians(30.0)
+    normal = np.array([0.0, np.sin(t), -np.cos(t)])  # toward the sensor at the origin
+    e1, e2 = np.array([1.0, 0.0, 0.0]), np.array([0.0, np.cos(t), np.sin(t)])
+    plate = np.array([0.0, 0.0, 1.0]) + u[:, None] * e1 + v[:, None] * e2
+    patch = np.array([0.0, 0.0, 1.0]) + 0.004 * rng.standard_normal((60, 1)) * e1 + 0.012 * normal
+    xyz = np.vstack([plate, patch])
+    members = np.arange(len(plate), len(xyz))
+    candidates = np.zeros(len(xyz), bool)
+    candidates[members] = True
+    np.testing.assert_allclose(surface_heights(xyz, members, candidates, 0.015), 0.012, atol=1e-9)
+    # nothing around: no surface
+    assert surface_heights(patch, np.arange(60), np.ones(60, bool), 0.015) is None
+
+
+def test_a_finger_in_pieces_is_grouped_before_the_surface_test():
+    # a sparse finger (points 4 mm apart: pieces of one point at the growth's 3 mm) whose
+    # pixels never showed the plate, 5 to 20 mm in front of it; and a phantom patch in the plate
+    from thermoteach_app.core.segmentation.classical import ClassicalSegmentationConfig, _standing_out
+
+    g = np.arange(-0.06, 0.06, 0.002)
+    px, py = (a.ravel() for a in np.meshgrid(g, g))
+    plate = np.c_[px, py, np.full(px.size, 1.0)]
+    s = np.arange(0.0, 0.04, 0.004)
+    finger = np.c_[0.01 + 0 * s, s, 1.0 - 0.005 - 0.4 * s]  # rising 5 -> 20 mm toward the sensor
+    phantom = np.c_[-0.03 + 0.004 * np.arange(12) % 0.012, -0.03 + 0.004 * (np.arange(12) // 3), np.ones(12)]
+    xyz = np.vstack([plate, finger, phantom])
+    pending = np.zeros(len(xyz), bool)
+    pending[len(plate) :] = True
+    hand = _standing_out(xyz, pending, pending, ClassicalSegmentationConfig())
+    assert hand[len(plate) : len(plate) + len(finger)].all()
+    assert not hand[: len(plate)].any() and not hand[len(plate) + len(finger) :].any()
