@@ -129,3 +129,42 @@ def test_the_arm_follows_the_playback_slider(qtbot, editor, path):
     assert bar.time_s == 0.0 and bar._trajectory is None
     image = view.plotter.screenshot(return_img=True)
     assert image.std() > 1.0
+
+
+def test_a_drag_moves_the_waypoint_onto_the_surface_under_the_pointer_in_one_undo_step(qtbot, editor, path):
+    from thermoteach_app.ui import picking
+
+    page, edit = editor
+    view = page.view
+    target = view.plotter.interactor
+    cloud = np.asarray(view.scene.object_points_m)
+    w, h = target.width(), target.height()
+    # the destination: an object point about 6 mm beside waypoint 8, where the pointer is released
+    d = np.linalg.norm(cloud - path.positions_m[8], axis=1)
+    dest_point = cloud[np.argmin(np.abs(d - 0.006))]
+    dest_xy = picking.project(dest_point[None], view.world_to_ndc(), w, h)[0]
+    dest = QPoint(int(round(dest_xy[0])), int(round(dest_xy[1])))
+    start = screen_pos(view, 8)
+    qtbot.mousePress(target, Qt.MouseButton.LeftButton, pos=start)
+    qtbot.mouseMove(target, (start + dest) / 2)
+    qtbot.mouseMove(target, dest)
+    qtbot.mouseRelease(target, Qt.MouseButton.LeftButton, pos=dest)
+    assert edit.selection == (8,)
+    moved = edit.path.positions_m[8]
+    # on the object: one of its points, drawn within the pick radius of the release point, and
+    # the nearest to the camera of those (the surface seen there)
+    assert np.min(np.linalg.norm(cloud - moved, axis=1)) < 1e-9
+    xy = picking.project(cloud, view.world_to_ndc(), w, h)
+    under = np.hypot(xy[:, 0] - dest.x(), xy[:, 1] - dest.y()) <= picking.SURFACE_RADIUS_PX
+    cam = np.asarray(view.plotter.camera_position[0])
+    assert np.linalg.norm(moved - cam) <= np.linalg.norm(cloud[under] - cam, axis=1).min() + 1e-3
+    assert np.linalg.norm(moved - dest_point) < 3e-3
+    np.testing.assert_array_equal(np.delete(edit.path.positions_m, 8, axis=0), np.delete(path.positions_m, 8, axis=0))
+    np.testing.assert_allclose(view.waypoints.points[8], moved)
+    # the whole drag is one step of the history
+    assert page.undo_stack.count() == 1 and page.undo_stack.text(0) == "drag waypoint 8"
+    page.undo_action.trigger()
+    np.testing.assert_array_equal(edit.path.positions_m, path.positions_m)
+    # a press and release on a waypoint without moving selects it (no edit)
+    qtbot.mouseClick(target, Qt.MouseButton.LeftButton, pos=screen_pos(view, 11))
+    assert edit.selection == (11,) and page.undo_stack.index() == 0

@@ -25,6 +25,7 @@ from thermoteach_app.core.robot.editing import (
     Delete,
     EditCommand,
     Insert,
+    Move,
     Nudge,
     NudgeDirection,
     PathEditor,
@@ -150,6 +151,11 @@ class PathEditSession:
     def nudge_command(self, direction: NudgeDirection, sign: float) -> Nudge:
         """A nudge of the selection by one step (``sign`` +1 or -1) along ``direction``."""
         return Nudge(self._need_selection("nudge"), direction, float(np.sign(sign)) * self.step_m)
+
+    def move_command(self, anchor: int, target_m: Any) -> Move:
+        """Move the selection by the offset that puts waypoint ``anchor`` (selected) on ``target_m``."""
+        t = np.asarray(target_m, dtype=np.float64).reshape(3)
+        return Move(self._need_selection("drag"), int(anchor), (float(t[0]), float(t[1]), float(t[2])))
 
     def delete_command(self) -> Delete:
         return Delete(self._need_selection("delete"))

@@ -166,6 +166,7 @@ class EditPage(QWidget):
             left_layout.addWidget(self.view, 1)
             self.view.on_pick = self.pick  # type: ignore[attr-defined]
             self.view.on_key = self.handle_key  # type: ignore[attr-defined]
+            self.view.on_drag = self.drag_to  # type: ignore[attr-defined]
         else:
             # Qt's offscreen platform has no OpenGL: say so, and what still works here
             notice = QLabel(
@@ -411,6 +412,17 @@ class EditPage(QWidget):
             return False
         key = (edit.selection, direction, sign, edit.step_m)
         return self._do(lambda: edit.nudge_command(direction, sign), merge_key=key, repeat=repeat)  # type: ignore[arg-type]
+
+    def drag_to(self, index: int, target_m: Any, first: bool = True) -> bool:
+        """Move the selection so that waypoint ``index`` lies on ``target_m`` (a drag in the view).
+
+        The moves of one drag (``first`` False after the first) merge into one undo step.
+        """
+        edit = self.edit
+        if edit is None:
+            return False
+        key = ("drag", edit.selection, int(index))
+        return self._do(lambda: edit.move_command(index, target_m), merge_key=key, repeat=not first)
 
     def run_tool(self, name: str) -> bool:
         """Trim, delete, insert, smooth or resample (one undo step)."""

@@ -20,7 +20,9 @@ arrays are left alone). Everything is in the robot base frame, in metres.
   parameters, joints as spheres), posed by :meth:`PathView3D.set_arm_pose`.
 
 Picking (when ``editable``): a click selects the nearest waypoint, Ctrl-drag (or drag in box
-mode) selects the waypoints in a rubber band, Shift extends; the view only reports the picked
+mode) selects the waypoints in a rubber band, Shift extends; a drag that starts on a waypoint
+moves it (and the rest of the selection with it) to the object point under the pointer
+(``on_drag``: the page turns it into a core move, one undo step per drag); the view only reports the picked
 indices to ``on_pick`` (the page turns them into core selection). Keys pressed in the view go
 to ``on_key`` first (the page's nudges). The interactor does not work on the offscreen
 platform (no OpenGL context): tests of this view run under Xvfb (``gui3d`` marker).
@@ -112,6 +114,8 @@ class PathView3D(QWidget):
         self.on_pick: Callable[[list[int], bool], None] | None = None
         #: Called with each key event in the view; True: handled (not passed to VTK).
         self.on_key: Callable[[QKeyEvent], bool] | None = None
+        #: Called with (waypoint, surface point (3,) m, first) while a waypoint is dragged.
+        self.on_drag: Callable[[int, np.ndarray, bool], None] | None = None
         self.box_mode = False
         self.plotter = QtInteractor(self, auto_update=False)
         self.plotter.set_background(BACKGROUND[0], top=BACKGROUND[1])
@@ -148,6 +152,9 @@ class PathView3D(QWidget):
         self._closed = False
         self._press: QPoint | None = None
         self._band_origin: QPoint | None = None
+        #: The waypoint being dragged and whether it has moved yet.
+        self._drag: int | None = None
+        self._dragged = False
         self._band = QRubberBand(QRubberBand.Shape.Rectangle, self.plotter.interactor)
         self._arm_q: np.ndarray | None = None
 
@@ -473,6 +480,23 @@ class PathView3D(QWidget):
             return -1
         return picking.nearest(self.screen_points(), x, y)
 
+    def world_to_ndc(self) -> np.ndarray:
+        """(4, 4) the camera's composite projection (world -> normalized device coordinates)."""
+        widget = self.plotter.interactor
+        w, h = max(widget.width(), 1), max(widget.height(), 1)
+        m = self.plotter.renderer.GetActiveCamera().GetCompositeProjectionTransformMatrix(w / h, -1, 1)
+        return np.array([[m.GetElement(i, j) for j in range(4)] for i in range(4)])
+
+    def surface_at(self, x: float, y: float) -> np.ndarray | None:
+        """The object point (3,) seen under widget point (x, y), base frame metres; None off the object."""
+        scene = self.scene
+        pts = None if scene is None else np.asarray(scene.object_points_m)
+        if pts is None or not len(pts):
+            return None
+        widget = self.plotter.interactor
+        i = picking.surface_point(pts, self.world_to_ndc(), max(widget.width(), 1), max(widget.height(), 1), x, y)
+        return None if i < 0 else pts[i].copy()
+
     def pick_box(self, rect: QRect) -> list[int]:
         """The waypoints drawn inside ``rect`` (widget pixels)."""
         if not self.layers["path"]:
@@ -496,10 +520,25 @@ class PathView3D(QWidget):
                 self._band.setGeometry(QRect(pos, QSize()))
                 self._band.show()
                 return True  # the band, not a camera spin
+            i = self.pick_at(pos.x(), pos.y()) if self.on_drag is not None else -1
+            if i >= 0 and not event.modifiers() & Qt.KeyboardModifier.ShiftModifier:
+                # a press on a waypoint: a drag moves it along the surface (a click selects it)
+                if i not in self._selection:
+                    self._report_pick([i], False)
+                self._drag, self._dragged = i, False
+                return True  # the waypoint, not a camera spin
             return False
         if t == QEvent.Type.MouseMove:
             if self._band_origin is not None:
                 self._band.setGeometry(QRect(self._band_origin, pos).normalized())
+                return True
+            if self._drag is not None and self._press is not None:
+                if not self._dragged and (pos - self._press).manhattanLength() <= CLICK_SLOP_PX:
+                    return True
+                target = self.surface_at(pos.x(), pos.y())
+                if target is not None and self.on_drag is not None:
+                    self.on_drag(self._drag, target, not self._dragged)
+                    self._dragged = True
                 return True
             if event.buttons() == Qt.MouseButton.NoButton:
                 self._hover(pos, event.globalPosition().toPoint())
@@ -513,6 +552,12 @@ class PathView3D(QWidget):
                 self._report_pick(self.pick_box(rect), extend)
                 return True
             press, self._press = self._press, None
+            if self._drag is not None:
+                i, dragged = self._drag, self._dragged
+                self._drag, self._dragged = None, False
+                if not dragged:
+                    self._report_pick([i], extend)  # a click on a waypoint: select it alone
+                return True
             if press is not None and (pos - press).manhattanLength() <= CLICK_SLOP_PX:
                 i = self.pick_at(pos.x(), pos.y())
                 self._report_pick([] if i < 0 else [i], extend)

@@ -60,3 +60,39 @@ def in_box(screen_xy: ArrayLike, x0: float, y0: float, x1: float, y1: float) -> 
     with np.errstate(invalid="ignore"):
         inside = (s[:, 0] >= lo_x) & (s[:, 0] <= hi_x) & (s[:, 1] >= lo_y) & (s[:, 1] <= hi_y)
     return np.flatnonzero(inside)
+
+
+#: A drag follows the surface point drawn within this many pixels of the pointer.
+SURFACE_RADIUS_PX = 6.0
+
+
+def surface_point(
+    points_m: ArrayLike,
+    world_to_ndc: ArrayLike,
+    width: float,
+    height: float,
+    x: float,
+    y: float,
+    radius_px: float = SURFACE_RADIUS_PX,
+) -> int:
+    """Index of the point seen under widget point (x, y); -1 if none.
+
+    The nearest to the camera of the points drawn within ``radius_px`` of (x, y): the surface
+    in front, not one behind it. Same conventions as :func:`project`; depth is the normalized device depth (smaller: nearer).
+    """
+    p = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
+    if not len(p):
+        return -1
+    m = np.asarray(world_to_ndc, dtype=np.float64).reshape(4, 4)
+    h = np.c_[p, np.ones(len(p))] @ m.T
+    w = h[:, 3]
+    front = w > 1e-12
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sx = (h[:, 0] / w + 1.0) * 0.5 * width
+        sy = (1.0 - h[:, 1] / w) * 0.5 * height
+        depth = h[:, 2] / w
+    near = front & (np.hypot(sx - x, sy - y) <= radius_px)
+    if not near.any():
+        return -1
+    idx = np.flatnonzero(near)
+    return int(idx[np.argmin(depth[idx])])

@@ -5,7 +5,8 @@ its own undo history; :class:`CoreEditCommand` mirrors one step of it on a ``QUn
 that Ctrl+Z, the undo history view and the toolbar's Undo/Redo all go through Qt while the
 work stays in core. The edit is executed *before* the push (a refused edit raises and pushes
 nothing), so the command's first ``redo`` is a no-op. A held arrow key (auto-repeat) merges
-into the previous nudge of the same selection and direction, as one undo step.
+into the previous nudge of the same selection and direction, as one undo step; the mouse
+moves of one drag of waypoints in the 3D view merge the same way.
 """
 
 from __future__ import annotations
@@ -55,8 +56,9 @@ class CoreEditCommand(QUndoCommand):
             return False
         self.edit.merge_last()
         self.count += other.count
-        base = self.text().split(" \N{MULTIPLICATION SIGN}")[0]
-        self.setText(f"{base} \N{MULTIPLICATION SIGN}{self.count}")
+        if not self.text().startswith("drag"):  # a drag is one move however many mouse events
+            base = self.text().split(" \N{MULTIPLICATION SIGN}")[0]
+            self.setText(f"{base} \N{MULTIPLICATION SIGN}{self.count}")
         return True
 
 
@@ -75,6 +77,9 @@ def describe(command: EditCommand, edit: PathEditSession) -> str:
         return f"trim to waypoints {command.first}-{command.last}"  # type: ignore[attr-defined]
     if name == "insert":
         return f"insert waypoint {command.index}"  # type: ignore[attr-defined]
+    if name == "move":
+        n = len(command.indices)  # type: ignore[attr-defined]
+        return f"drag waypoint {command.anchor}" + (f" and {n - 1} more" if n > 1 else "")  # type: ignore[attr-defined]
     return name
 
 

@@ -5,6 +5,7 @@ from thermoteach_app.core.robot.checks import CheckConfig
 from thermoteach_app.core.robot.editing import (
     Delete,
     Insert,
+    Move,
     Nudge,
     PathEditor,
     Resample,
@@ -73,3 +74,19 @@ def test_edit_that_breaks_a_passing_path_is_refused(good_path):
     with pytest.raises(PathEditError, match="workspace"):
         ed.execute(Nudge((10,), "normal", -0.09))  # into the table
     assert ed.path is good_path and not ed.can_undo
+
+
+def test_move_puts_the_dragged_waypoint_on_the_target_and_shifts_the_selection_with_it(good_path):
+    p = good_path.positions_m
+    target = p[6] + np.array([0.003, -0.002, 0.0])
+    moved = Move((5, 6, 7), 6, tuple(target)).apply(good_path)
+    np.testing.assert_allclose(moved.positions_m[6], target, atol=1e-15)
+    np.testing.assert_allclose(moved.positions_m[[5, 7]] - p[[5, 7]], [[0.003, -0.002, 0.0]] * 2, atol=1e-15)
+    np.testing.assert_array_equal(moved.positions_m[8], p[8])
+    np.testing.assert_array_equal(moved.rotations, good_path.rotations)  # the tool keeps its pose
+    with pytest.raises(PathEditError, match="not among the selected"):
+        Move((5,), 6, tuple(target)).apply(good_path)
+    with pytest.raises(PathEditError, match="finite"):
+        Move((6,), 6, (np.nan, 0.0, 0.0)).apply(good_path)
+    with pytest.raises(PathEditError, match="not a drag"):
+        Move((6,), 6, tuple(p[6] + 1.0)).apply(good_path)

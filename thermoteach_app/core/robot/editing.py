@@ -128,6 +128,35 @@ class Nudge:
 
 
 @dataclass(frozen=True)
+class Move:
+    """Move waypoints by one offset that puts waypoint ``anchor`` on ``target_m`` (a drag in the 3D view).
+
+    The orientations are kept (the planner's tool axis along the surface normal changes little
+    over a drag along the surface; the checks say when it does not fit any more). Metres, the
+    path's frame.
+    """
+
+    indices: tuple[int, ...]
+    anchor: int
+    target_m: tuple[float, float, float]
+    description: str = "drag"
+
+    def apply(self, path: RobotPath) -> RobotPath:
+        idx = _indices(path, self.indices)
+        if self.anchor not in idx:
+            raise PathEditError(f"drag: waypoint {self.anchor} is not among the selected ones")
+        target = np.asarray(self.target_m, dtype=np.float64).reshape(3)
+        if not np.all(np.isfinite(target)):
+            raise PathEditError("drag: the target position must be finite")
+        offset = target - path.positions_m[self.anchor]
+        if float(np.linalg.norm(offset)) > 0.5:
+            raise PathEditError(f"drag: a move of {np.linalg.norm(offset):.3f} m is not a drag (at most 0.5 m)")
+        pos = path.positions_m.copy()
+        pos[idx] += offset
+        return path.with_waypoints(pos, path.rotations, path.kinds, dwell_s=path.dwell_s)
+
+
+@dataclass(frozen=True)
 class Insert:
     """Insert a waypoint before ``index`` (``len(path)`` appends).
 
