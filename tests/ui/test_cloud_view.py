@@ -155,3 +155,46 @@ def test_the_window_feeds_the_view_from_a_worker_and_during_a_take(qtbot, make_w
     assert window.session.live_cloud is cloud
     window.close()
     assert view._closed and window.session.live_cloud is None
+
+
+def test_a_stroke_drawn_in_the_3d_view_becomes_the_drawn_stroke(qtbot, make_window, tmp_path):
+    from PySide6.QtCore import QPoint, Qt
+
+    from tests.support.sim import small_cell_spec
+    from thermoteach_app.core.session import LiveSession
+    from thermoteach_app.ui import picking
+    from thermoteach_app.ui.cloud_view import LiveCloudView
+    from thermoteach_app.ui.sources import DRAWN_STROKE
+
+    window = make_window(LiveSession(None), sessions_root=tmp_path, cloud_view_factory=LiveCloudView)
+    window.resize(1500, 1100)  # a 3D pane big enough to draw in
+    view = window.cloud_view
+    spec = small_cell_spec()
+    with qtbot.waitSignal(window.source_opened, timeout=30000):
+        window.open_source(lambda: spec, spec.description)
+    qtbot.waitUntil(lambda: view.snapshot is not None, timeout=30000)
+    window.play_action.setChecked(False)  # a still frame to draw on
+    qtbot.wait(200)
+    view.plotter.camera.zoom(2.0)  # the plate fills the pane
+    assert view.draw_button.isVisible()
+    # drag along the simulator's own stroke (it lies on the work object), 3D sensor frame
+    truth = spec.sensor.stroke_truth().polyline_sensor
+    along = truth[np.linspace(0, len(truth) - 1, 12).astype(int)]
+    target = view.plotter.interactor
+    xy = picking.project(along, view.world_to_ndc(), target.width(), target.height())
+    pts = [QPoint(int(round(x)), int(round(y))) for x, y in xy]
+    view.draw_button.setChecked(True)
+    qtbot.mousePress(target, Qt.MouseButton.LeftButton, pos=pts[0])
+    for q in pts[1:]:
+        qtbot.mouseMove(target, q)
+    qtbot.mouseRelease(target, Qt.MouseButton.LeftButton, pos=pts[-1])
+    assert window.controls.stroke == DRAWN_STROKE, window.last_error
+    assert not view.draw_button.isChecked()  # one stroke, then the view turns again
+    drawn = window._drawn
+    rig = spec.sensor.rig
+    in_sensor = rig.T_rgb_sensor.inverse().apply(drawn.points_rgb_m)
+    # every point of the drawn stroke lies within 2 mm of the true stroke it was drawn along
+    d = np.linalg.norm(in_sensor[:, None] - truth[None], axis=2).min(axis=1)
+    assert d.max() < 0.002 and drawn.length_m > 0.8 * np.linalg.norm(np.diff(along, axis=0), axis=1).sum()
+    # shown as the amber line in the 3D view
+    assert view.drawn_actor.visibility and view.drawn.n_points == len(in_sensor)

@@ -151,14 +151,16 @@ def test_a_drag_moves_the_waypoint_onto_the_surface_under_the_pointer_in_one_und
     qtbot.mouseRelease(target, Qt.MouseButton.LeftButton, pos=dest)
     assert edit.selection == (8,)
     moved = edit.path.positions_m[8]
-    # on the object: one of its points, drawn within the pick radius of the release point, and
-    # the nearest to the camera of those (the surface seen there)
+    # on the object: one of its points, drawn within 2 px of the release point (the cloud is
+    # dense there), on the front surface (within the depth band of the nearest point drawn there)
     assert np.min(np.linalg.norm(cloud - moved, axis=1)) < 1e-9
-    xy = picking.project(cloud, view.world_to_ndc(), w, h)
-    under = np.hypot(xy[:, 0] - dest.x(), xy[:, 1] - dest.y()) <= picking.SURFACE_RADIUS_PX
+    xy = picking.project(np.vstack([cloud, moved]), view.world_to_ndc(), w, h)
+    assert np.hypot(xy[-1, 0] - dest.x(), xy[-1, 1] - dest.y()) <= 2.0
+    under = np.hypot(xy[:-1, 0] - dest.x(), xy[:-1, 1] - dest.y()) <= 2.0
     cam = np.asarray(view.plotter.camera_position[0])
-    assert np.linalg.norm(moved - cam) <= np.linalg.norm(cloud[under] - cam, axis=1).min() + 1e-3
-    assert np.linalg.norm(moved - dest_point) < 3e-3
+    band = picking.SURFACE_DEPTH_BAND_M
+    assert np.linalg.norm(moved - cam) <= np.linalg.norm(cloud[under] - cam, axis=1).min() + band + 1e-3
+    assert np.linalg.norm(moved - dest_point) < 2e-3
     np.testing.assert_array_equal(np.delete(edit.path.positions_m, 8, axis=0), np.delete(path.positions_m, 8, axis=0))
     np.testing.assert_allclose(view.waypoints.points[8], moved)
     # the whole drag is one step of the history

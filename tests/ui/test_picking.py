@@ -27,3 +27,24 @@ def test_surface_point_is_the_nearest_of_the_points_under_the_pointer():
     assert picking.surface_point(np.empty((0, 3)), m, w, h, 400, 300) == -1
     # a point behind the camera is never picked
     assert picking.surface_point(-pts[:1], m, w, h, 400, 300) == -1
+
+
+def test_on_a_slanted_surface_the_point_under_the_pointer_is_picked_not_the_nearest():
+    w, h, f = 640.0, 480.0, 500.0
+    m = pinhole_world_to_ndc(f, w, h)
+    # a plane slanted 60 degrees, 1 m in front, sampled every 0.5 mm; a pointer at the centre
+    s = np.arange(-0.02, 0.02, 0.0005)
+    u, v = (a.ravel() for a in np.meshgrid(s, s))
+    t = np.radians(60.0)
+    pts = np.c_[u, v * np.cos(t), -1.0 + v * np.sin(t)]
+    i = picking.surface_point(pts, m, w, h, 320, 240)
+    xy = picking.project(pts, m, w, h)
+    d_px = np.hypot(xy[:, 0] - 320, xy[:, 1] - 240)
+    assert d_px[i] <= 1.0  # drawn at the pointer (to a pixel)
+    # the point seen at the pointer is the plane's point on the central ray, (0, 0, -1), to
+    # within a pixel's footprint on the slant (2 mm at 1 m, f = 500 px)
+    np.testing.assert_allclose(pts[i], [0.0, 0.0, -1.0], atol=2e-3)
+    # the nearest to the camera within the pick radius lies 6 px off, toward the camera
+    ring = d_px <= picking.SURFACE_RADIUS_PX
+    nearest = np.flatnonzero(ring)[np.argmax(pts[ring, 2])]
+    assert d_px[nearest] > 5.0

@@ -6,7 +6,9 @@ coloured by the work object's RGB, its temperature (inferno, over the thermal pa
 range, so both panes read alike) or its surface Laplacian of temperature (a diverging map,
 symmetric about 0: the trace is where heat flows out, blue); the hand is always drawn in one
 flat colour (:data:`HAND_RGB`), the table and everything else in its RGB, dimmed, or hidden. The contact
-points of the live estimate are drawn as spheres over it.
+points of the live estimate are drawn as spheres over it. On the simulated cell the **Draw**
+mode turns a drag into a stroke over the object (the object points under the pointer), which
+the window maps onto the work object as a stroke drawn on the RGB pane.
 
 Every actor is made once; a new frame replaces the arrays of the existing meshes
 (``copy_from``), so nothing is rebuilt per frame (the view keeps up with the source's rate).
@@ -17,16 +19,29 @@ A pyvistaqt ``QtInteractor`` needs OpenGL: tests of this view run under Xvfb (``
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pyvista as pv
 from numpy.typing import NDArray
-from PySide6.QtGui import QShowEvent
-from PySide6.QtWidgets import QCheckBox, QComboBox, QFrame, QHBoxLayout, QLabel, QVBoxLayout, QWidget
+from PySide6.QtCore import QEvent, QObject, Qt
+from PySide6.QtGui import QMouseEvent, QShowEvent
+from PySide6.QtWidgets import (
+    QCheckBox,
+    QComboBox,
+    QFrame,
+    QHBoxLayout,
+    QLabel,
+    QToolButton,
+    QVBoxLayout,
+    QWidget,
+)
 from pyvistaqt import QtInteractor
 
 from thermoteach_app.core.frames import Label
 from thermoteach_app.core.live_cloud import CloudSnapshot
 from thermoteach_app.core.thermal_display import ThermalDisplay
+from thermoteach_app.ui import picking
 from thermoteach_app.ui.binding import bind, unbind
 from thermoteach_app.ui.colormaps import THERMAL_CMAP, load_lut, lut_indices
 
@@ -34,6 +49,8 @@ from thermoteach_app.ui.colormaps import THERMAL_CMAP, load_lut, lut_indices
 HAND_RGB = (40, 215, 235)
 #: Contact points of the live estimate.
 CONTACT_RGB = (255, 225, 40)
+#: A drawn stroke (as over the RGB pane).
+DRAWN_RGB = (255, 170, 40)
 #: Colour of points without a value (no thermal, Laplacian unresolved).
 NO_VALUE_RGB = (70, 70, 78)
 #: The table and everything that is neither hand nor object, dimmed to this fraction.
@@ -110,6 +127,12 @@ def snapshot_colours(
     return colours, shown, value_range
 
 
+def _line(xyz: NDArray[np.floating]) -> pv.PolyData:
+    """A polyline through the points; fewer than two is a single hidden point."""
+    p = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
+    return pv.lines_from_points(p) if len(p) >= 2 else pv.PolyData(np.zeros((1, 3)))
+
+
 def _points(xyz: NDArray[np.floating]) -> pv.PolyData:
     """A point cloud with a vertex per point; an empty one is a single hidden point (VTK needs one)."""
     p = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
@@ -164,6 +187,14 @@ class LiveCloudView(QFrame):
         header.addWidget(self.background_box)
         header.addStretch(1)
         header.addWidget(self.info_label)
+        self.draw_button = QToolButton()
+        self.draw_button.setText("Draw")
+        self.draw_button.setCheckable(True)
+        self.draw_button.setToolTip(
+            "Drag over the work object to draw a stroke for the simulated finger (the view does not turn meanwhile)"
+        )
+        self.draw_button.setVisible(False)
+        header.insertWidget(3, self.draw_button)
         self.legend_label = QLabel("")
         self.legend_label.setObjectName("paneReadout")
 
@@ -182,8 +213,16 @@ class LiveCloudView(QFrame):
             render_points_as_spheres=True,
             name="live-contacts",
         )
+        self.drawn = _line(np.zeros((0, 3)))
+        self.drawn_actor = self.plotter.add_mesh(self.drawn, color=DRAWN_RGB, line_width=4, name="drawn")
         self.cloud_actor.visibility = False
         self.contact_actor.visibility = False
+        self.drawn_actor.visibility = False
+        #: Called with the (N, 3) object points (metres, 3D sensor frame) of a stroke drawn in
+        #: the view (the Draw mode); set by the window.
+        self.on_stroke_drawn: Callable[[NDArray[np.float64]], None] | None = None
+        self._stroke: list[NDArray[np.float64]] | None = None
+        self.plotter.interactor.installEventFilter(self)
         layout = QVBoxLayout(self)
         layout.setContentsMargins(6, 6, 6, 6)
         layout.setSpacing(4)
@@ -237,6 +276,75 @@ class LiveCloudView(QFrame):
         self.contacts.copy_from(_points(p))
         self.contact_actor.visibility = len(p) > 0
         self._render()
+
+    def set_drawing_enabled(self, enabled: bool) -> None:
+        """Offer the Draw mode (the simulated cell, no take running); off: the mode is left."""
+        self.draw_button.setVisible(enabled)
+        if not enabled:
+            self.draw_button.setChecked(False)
+            self._stroke = None
+
+    def show_drawn(self, points_sensor_m: NDArray[np.floating] | None) -> None:
+        """The drawn stroke (N, 3; metres, 3D sensor frame) as an amber line; None clears it."""
+        if self._closed:
+            return
+        p = np.zeros((0, 3)) if points_sensor_m is None else np.asarray(points_sensor_m).reshape(-1, 3)
+        self.drawn.copy_from(_line(p))
+        self.drawn_actor.visibility = len(p) >= 2
+        self._render()
+
+    def world_to_ndc(self) -> NDArray[np.float64]:
+        """(4, 4) the camera's composite projection (3D sensor frame -> normalized device coordinates)."""
+        widget = self.plotter.interactor
+        w, h = max(widget.width(), 1), max(widget.height(), 1)
+        m = self.plotter.renderer.GetActiveCamera().GetCompositeProjectionTransformMatrix(w / h, -1, 1)
+        return np.array([[m.GetElement(i, j) for j in range(4)] for i in range(4)])
+
+    def object_point_at(self, x: float, y: float) -> NDArray[np.float64] | None:
+        """The work object's point seen under widget point (x, y), metres, 3D sensor frame; None off it."""
+        snap = self.snapshot
+        if snap is None:
+            return None
+        obj = snap.xyz_sensor_m[snap.labels == int(Label.OBJECT)].astype(np.float64)
+        widget = self.plotter.interactor
+        i = picking.surface_point(obj, self.world_to_ndc(), max(widget.width(), 1), max(widget.height(), 1), x, y)
+        return None if i < 0 else obj[i]
+
+    def eventFilter(self, watched: QObject, event: QEvent) -> bool:  # noqa: N802 - Qt override
+        """The Draw mode: a left-button drag collects the object points under the pointer."""
+        if self._closed or watched is not self.plotter.interactor or not self.draw_button.isChecked():
+            return False
+        if not isinstance(event, QMouseEvent):
+            return False
+        t = event.type()
+        pos = event.position()
+        if t == QEvent.Type.MouseButtonPress and event.button() == Qt.MouseButton.LeftButton:
+            self._stroke = []
+            self._add_stroke_point(pos.x(), pos.y())
+            return True
+        if t == QEvent.Type.MouseMove and self._stroke is not None:
+            self._add_stroke_point(pos.x(), pos.y())
+            return True
+        if t == QEvent.Type.MouseButtonRelease and event.button() == Qt.MouseButton.LeftButton:
+            stroke, self._stroke = self._stroke, None
+            if stroke is None:
+                return True
+            pts = np.array(stroke).reshape(-1, 3)
+            self.show_drawn(None)
+            if len(pts) >= 2 and self.on_stroke_drawn is not None:
+                self.draw_button.setChecked(False)  # one stroke; the view turns again
+                self.on_stroke_drawn(pts)
+            return True
+        return False
+
+    def _add_stroke_point(self, x: float, y: float) -> None:
+        p = self.object_point_at(x, y)
+        if p is None or self._stroke is None:
+            return
+        if self._stroke and np.linalg.norm(p - self._stroke[-1]) < 1e-4:
+            return
+        self._stroke.append(p)
+        self.show_drawn(np.array(self._stroke))
 
     def reset_camera(self) -> None:
         """Look from the 3D sensor along its axis (image rows down), framing the work object and the hand."""
@@ -316,4 +424,5 @@ class LiveCloudView(QFrame):
             return
         self._closed = True
         unbind(self.display.changed, self._on_display_changed)
+        self.plotter.interactor.removeEventFilter(self)
         self.plotter.close()

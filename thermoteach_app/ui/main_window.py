@@ -184,6 +184,7 @@ class MainWindow(QMainWindow):
         self.cloud_view = cloud_view_factory(self.thermal_display) if cloud_view_factory else None
         if self.cloud_view is not None:
             self.cloud_view.on_mode_changed = self._on_cloud_mode_changed
+            self.cloud_view.on_stroke_drawn = self._on_stroke_drawn_3d
         self.teach_page = TeachPage(
             session, self.thermal_display, self.status_model, self.record_action, cloud_view=self.cloud_view
         )
@@ -422,6 +423,8 @@ class MainWindow(QMainWindow):
         self.controls.set_hint(hint)
         can_draw = self._can_draw()
         self.views.rgb_view.image_view.set_drawing_enabled(can_draw, DRAW_HINT if can_draw else "")
+        if self.cloud_view is not None:
+            self.cloud_view.set_drawing_enabled(can_draw)
 
     # -- a stroke drawn over the RGB image (simulated cell) -------------------------------
     def _can_draw(self) -> bool:
@@ -436,14 +439,20 @@ class MainWindow(QMainWindow):
 
     def _on_stroke_drawn(self, pixels: Any) -> None:
         """Map a drawing finished on the RGB pane onto the object (a ray cast: milliseconds, GUI thread)."""
-        view = self.views.rgb_view.image_view
-        image = view.image()
-        if not self._can_draw() or image is None or self._spec is None:
+        image = self.views.rgb_view.image_view.image()
+        if image is None:
+            self._sync_drawing_overlay()
+            return
+        self._map_drawing(pixels, (image.width(), image.height()))
+
+    def _map_drawing(self, pixels: Any, image_size: tuple[int, int]) -> None:
+        """Map drawn RGB pixels (of an image of ``image_size``) onto the object; the "Drawn" stroke."""
+        if not self._can_draw() or self._spec is None:
             self._sync_drawing_overlay()
             return
         simulation = self._spec.simulation
         try:
-            drawn = map_drawing(simulation, pixels, (image.width(), image.height()))
+            drawn = map_drawing(simulation, pixels, image_size)
         except ThermoTeachError as exc:
             self._sync_drawing_overlay()  # the drawing is discarded; an earlier one stays
             self.show_error("Cannot use the drawing", str(exc))
@@ -455,6 +464,24 @@ class MainWindow(QMainWindow):
             f"drawn stroke: {1e3 * drawn.length_m:.0f} mm on the object; press Record to perform it", 8000
         )
 
+    def _on_stroke_drawn_3d(self, points_sensor_m: Any) -> None:
+        """A stroke drawn in the 3D view (object points, 3D sensor frame) becomes a drawn stroke.
+
+        Projected into the RGB camera, it is mapped as a drawing on the RGB pane is (the same
+        checks, the same stroke).
+        """
+        import numpy as np
+
+        from thermoteach_app.core.live_estimate import project_to_camera
+
+        frame, rig = self.session.frame, getattr(self.session.sensor, "rig", None)
+        if frame is None or rig is None:
+            return
+        pixels = project_to_camera(points_sensor_m, rig, "rgb")
+        pixels = pixels[np.all(np.isfinite(pixels), axis=1)]
+        h, w = frame.rgb.shape[:2]
+        self._map_drawing(pixels, (w, h))
+
     def clear_drawing(self) -> None:
         """Forget the drawn stroke (its overlay and the "Drawn" entry)."""
         self._drawn, self._drawn_key = None, None
@@ -462,9 +489,15 @@ class MainWindow(QMainWindow):
         self._sync_drawing_overlay()
 
     def _sync_drawing_overlay(self, *_: Any) -> None:
-        """Show the drawn stroke over the RGB image while it is the stroke chosen."""
+        """Show the drawn stroke over the RGB image and in the 3D view while it is the stroke chosen."""
         shown = self._drawn is not None and self.controls.stroke == DRAWN_STROKE
         self.views.rgb_view.image_view.set_overlay(self._drawn.pixels_rgb if shown else None)
+        if self.cloud_view is not None:
+            rig = getattr(self.session.sensor, "rig", None)
+            in_rgb = getattr(self._drawn, "points_rgb_m", None) if shown else None
+            self.cloud_view.show_drawn(
+                None if in_rgb is None or rig is None else rig.T_rgb_sensor.inverse().apply(in_rgb)
+            )
 
     # -- sources -------------------------------------------------------------------------
     def start(self) -> None:

@@ -64,6 +64,8 @@ def in_box(screen_xy: ArrayLike, x0: float, y0: float, x1: float, y1: float) -> 
 
 #: A drag follows the surface point drawn within this many pixels of the pointer.
 SURFACE_RADIUS_PX = 6.0
+#: Points this much farther from the camera than the nearest under the pointer are behind the surface.
+SURFACE_DEPTH_BAND_M = 0.005
 
 
 def surface_point(
@@ -74,11 +76,15 @@ def surface_point(
     x: float,
     y: float,
     radius_px: float = SURFACE_RADIUS_PX,
+    depth_band_m: float = SURFACE_DEPTH_BAND_M,
 ) -> int:
     """Index of the point seen under widget point (x, y); -1 if none.
 
-    The nearest to the camera of the points drawn within ``radius_px`` of (x, y): the surface
-    in front, not one behind it. Same conventions as :func:`project`; depth is the normalized device depth (smaller: nearer).
+    Of the points drawn within 2 px of (x, y) (else 4 px, else ``radius_px``), those within
+    ``depth_band_m`` of the nearest to the camera are the surface in front (not one behind
+    it); of those, the one drawn nearest the pointer (on a slanted surface the nearest to the
+    camera lies off the pointer, toward the camera). Same conventions as :func:`project`; the depth is the perspective
+    divisor ``w`` (the distance along the view axis, metres).
     """
     p = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
     if not len(p):
@@ -90,9 +96,13 @@ def surface_point(
     with np.errstate(divide="ignore", invalid="ignore"):
         sx = (h[:, 0] / w + 1.0) * 0.5 * width
         sy = (1.0 - h[:, 1] / w) * 0.5 * height
-        depth = h[:, 2] / w
-    near = front & (np.hypot(sx - x, sy - y) <= radius_px)
-    if not near.any():
+    d_px = np.hypot(sx - x, sy - y)
+    for r in (min(2.0, radius_px), min(4.0, radius_px), radius_px):
+        # the smallest ring that holds a point: a slanted surface spans little depth in it
+        idx = np.flatnonzero(front & (d_px <= r))
+        if len(idx):
+            break
+    else:
         return -1
-    idx = np.flatnonzero(near)
-    return int(idx[np.argmin(depth[idx])])
+    surface = idx[w[idx] <= w[idx].min() + depth_band_m]
+    return int(surface[np.argmin(d_px[surface])])

@@ -80,12 +80,16 @@ class DrawnStroke:
         camera's distortion applied), for drawing the stroke over the image.
     length_m:
         Length of the stroke along the surface, metres.
+    points_rgb_m:
+        (M, 3) float64 the same points in the RGB camera's frame, metres (the rig's
+        ``T_rgb_sensor`` takes them to the 3D sensor's frame, for the 3D view).
     """
 
     polyline_object_m: F64
     points_world_m: F64
     pixels_rgb: F64
     length_m: float
+    points_rgb_m: F64 | None = None
 
     def as_config_polyline(self) -> tuple[tuple[float, float], ...]:
         """``polyline_object_m`` as the tuple of (x, y) pairs SimulationConfig holds."""
@@ -273,12 +277,14 @@ def drawn_stroke(
             f"the drawn stroke is {1e3 * length:.0f} mm long on the object; "
             f"draw at least {1e3 * min_length_m:.0f} mm"
         )
-    uv_out, _ = camera.project(T_world_cam.inverse().apply(resampled))
+    in_cam = T_world_cam.inverse().apply(resampled)
+    uv_out, _ = camera.project(in_cam)
     return DrawnStroke(
         polyline_object_m=resampled[:, :2].copy(),
         points_world_m=resampled,
         pixels_rgb=uv_out,
         length_m=length,
+        points_rgb_m=in_cam,
     )
 
 
