@@ -731,12 +731,20 @@ def table(results: list[dict[str, Any]], markdown: bool = False) -> str:
     }
     cause_line = ", ".join(f"{k} {v}" for k, v in causes.items())
     counts = "  ".join(f"{k} {sum(r['targets'][k] for r in results)}/{n}" for k in TARGET_NAMES)
+    covered = sum(r.get("coverage", 0.0) >= 0.95 for r in results)
+    gapped = sum(sum(b - a for a, b in r.get("contact_gaps_mm") or []) >= 10.0 for r in results)
+    coverage_line = (
+        f"coverage >= 95 % {covered}/{n}; contact points missing over 10 mm of stroke or more "
+        f"(contact_gaps_mm) {gapped}/{n} (not issue 9 targets: the deviation is the robot path's "
+        "distance to the stroke, which a chord across a gap can meet)"
+    )
     if markdown:
         lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         lines += ["| " + " | ".join(row) + " |" for row in rows]
         return (
             "\n".join(lines)
             + f"\n\nStrokes meeting each target: {counts}\n\nDeviation misses by cause: {cause_line}\n"
+            + f"\nCoverage: {coverage_line}\n"
         )
     widths = [max(len(h), *(len(row[i]) for row in rows)) for i, h in enumerate(head)]
     fmt = "  ".join(f"{{:{w}s}}" for w in widths)
@@ -747,6 +755,7 @@ def table(results: list[dict[str, Any]], markdown: bool = False) -> str:
             "",
             f"meeting each target: {counts}",
             f"deviation misses by cause: {cause_line}",
+            f"coverage: {coverage_line}",
         ]
     )
 
