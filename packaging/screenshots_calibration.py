@@ -5,7 +5,8 @@
 Drives the wizard on the simulated cell as a technician would, one frame at a time in the GUI
 thread (no live loop, so the pictures are reproducible): the heating check, the RGB step part
 way (hint, coverage map, a refused view), the thermal and extrinsics steps, the robot step with
-touch points and the results. The session goes to a temporary folder.
+touch points and the results, each with the 3D view of the board poses and camera pyramids
+beside it. The session goes to a temporary folder.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ def main() -> int:
     from thermoteach_app.core.calibration.wizard import CAPTURE, EXTRINSICS, RESULTS
     from thermoteach_app.core.cell_status import CellStatus
     from thermoteach_app.ui.calibration_wizard import CalibrationWizardWidget, simulated_wizard
+    from thermoteach_app.ui.calibration_wizard.pose_view import PoseView3D
     from thermoteach_app.ui.theme import apply_theme
 
     app = QApplication([sys.argv[0]])
@@ -50,8 +52,8 @@ def main() -> int:
 
     args.out.mkdir(parents=True, exist_ok=True)
     wizard, cell = simulated_wizard(args.resume or tmp / "session", heated=False)
-    w = CalibrationWizardWidget(wizard, cell, CellStatus(), live=False)
-    w.resize(1500, 860)
+    w = CalibrationWizardWidget(wizard, cell, CellStatus(), live=False, pose_view_factory=PoseView3D)
+    w.resize(1700, 860)
     w.show()
 
     def shot(name: str) -> None:

@@ -32,6 +32,19 @@ GUIDED_NOTE = (
 CALIBRATION_SESSION = "calibration-session"
 
 
+def pose_view_factory():  # noqa: ANN201 - a callable or None
+    """The wizard's 3D view of the board poses, or None where it cannot run (no OpenGL: offscreen Qt)."""
+    from PySide6.QtGui import QGuiApplication
+
+    if QGuiApplication.platformName() in ("offscreen", "minimal"):
+        return None
+    try:
+        from thermoteach_app.ui.calibration_wizard.pose_view import PoseView3D
+    except ImportError:
+        return None
+    return PoseView3D
+
+
 class CalibratePage(QWidget):
     """The loaded calibration's file, date, age and errors, or "none"."""
 
@@ -138,7 +151,9 @@ class CalibratePage(QWidget):
         from thermoteach_app.ui.calibration_wizard import CalibrationWizardWidget, simulated_wizard
 
         wizard, cell = simulated_wizard(self.session_folder())
-        self.wizard_widget = CalibrationWizardWidget(wizard, cell, self.status)
+        self.wizard_widget = CalibrationWizardWidget(
+            wizard, cell, self.status, pose_view_factory=pose_view_factory()
+        )
         self.start_button.hide()
         self.guided_layout.insertWidget(1, self.wizard_widget, 1)
         self.tabs.setCurrentWidget(self.guided)

@@ -150,6 +150,10 @@ class CalibrationSession:
             raise KeyError(f"no view {view_id!r} in the session")
         self._detections[view_id] = detections
 
+    def cached_detections(self, view_id: str) -> ViewDetections | None:
+        """Detections of view ``view_id`` made already (None: not detected yet; nothing is computed)."""
+        return self._detections.get(view_id)
+
     def detections(self, view_id: str) -> ViewDetections:
         """Detections of one view (computed once, then cached)."""
         if view_id not in self._detections:

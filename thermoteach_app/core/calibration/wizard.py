@@ -24,6 +24,8 @@ from thermoteach_app.core.calibration.board3d import Board3D, detect_board_3d
 from thermoteach_app.core.calibration.calibration_file import write_calibration
 from thermoteach_app.core.calibration.coverage import CoverageConfig, CoverageModel, CoverageState, Verdict
 from thermoteach_app.core.calibration.detect import OK, Detection, detect_rgb, detect_thermal
+from thermoteach_app.core.calibration.poses3d import PoseScene
+from thermoteach_app.core.calibration.poses3d import pose_scene as build_pose_scene
 from thermoteach_app.core.calibration.session import (
     CalibrationSession,
     CalibrationView,
@@ -451,6 +453,25 @@ class CalibrationWizard:
             self.go_to(STEPS[i - 1])
 
     # -- results ----------------------------------------------------------------------------
+    def pose_scene(self) -> PoseScene:
+        """The boards of the views taken and the cameras, 3D sensor frame (the wizard's 3D view).
+
+        Boards where the 3D sensor's detection of the view is known (detections are never run
+        here: a view taken live carries its own); the RGB and thermal frustums once the session
+        is computed (their refined poses).
+        """
+        s = self.session
+        poses = {}
+        for vid in s.views:
+            det = s.cached_detections(vid)
+            b3 = None if det is None else det.board3d
+            if b3 is not None and b3.T_sensor_board is not None:
+                poses[vid] = b3.T_sensor_board
+        cameras = {}
+        if self.result is not None:
+            cameras = {name: (ref.camera, ref.T_ref_cam) for name, ref in self.result.refined.items()}
+        return build_pose_scene(s.board, s.depth_camera, poses, cameras)
+
     def set_result(self, result: SessionResult | None, error: str = "") -> None:
         self.result, self.result_error = result, error
         self.result_changed.emit()

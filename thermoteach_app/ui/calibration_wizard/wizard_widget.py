@@ -347,6 +347,10 @@ class CalibrationWizardWidget(QWidget):
     status:
         The app's :class:`~thermoteach_app.core.cell_status.CellStatus`: a saved calibration
         becomes its current one (and the settings' ``calibration/file``).
+    pose_view_factory:
+        Builds the 3D view of the board poses and camera pyramids beside the steps
+        (:class:`~thermoteach_app.ui.calibration_wizard.pose_view.PoseView3D`), or None (no
+        OpenGL: Qt's offscreen platform).
     """
 
     def __init__(
@@ -356,6 +360,7 @@ class CalibrationWizardWidget(QWidget):
         status: Any = None,
         parent: QWidget | None = None,
         live: bool = True,
+        pose_view_factory: Any = None,
     ) -> None:
         super().__init__(parent)
         self.wizard = wizard
@@ -407,6 +412,11 @@ class CalibrationWizardWidget(QWidget):
         lay = QHBoxLayout(self)
         lay.addWidget(self.step_list)
         lay.addLayout(centre, 1)
+        self.pose_view = pose_view_factory() if pose_view_factory is not None else None
+        if self.pose_view is not None:
+            self.pose_view.setMinimumWidth(320)
+            self.pose_view.setMaximumWidth(420)
+            lay.addWidget(self.pose_view)
         self._timer = QTimer(self)
         self._timer.setSingleShot(True)
         self._timer.setInterval(LIVE_INTERVAL_MS)
@@ -434,9 +444,11 @@ class CalibrationWizardWidget(QWidget):
         bind(self, wizard.views_changed, self._on_views)
         bind(self, wizard.step_changed, self._on_step)
         bind(self, wizard.result_changed, self.results_page.refresh)
+        bind(self, wizard.result_changed, self.refresh_poses)
         self._on_step(wizard.step)
         for s in CAPTURE:
             self._update_errors(s)
+        self.refresh_poses()
 
     # -- live frames (worker thread: render + detect) ----------------------------------------
     def start_live(self) -> None:
@@ -631,7 +643,15 @@ class CalibrationWizardWidget(QWidget):
         self._run(lambda p, c: wizard.step_errors(step), got, lambda e: None)
 
     # -- model events ---------------------------------------------------------------------------
+    def refresh_poses(self) -> None:
+        """Redraw the 3D view of the board poses (the latest view in yellow)."""
+        if self.pose_view is None or self._closed:
+            return
+        views = list(self.wizard.session.views)
+        self.pose_view.show_scene(self.wizard.pose_scene(), views[-1] if views else None)
+
     def _on_views(self) -> None:
+        self.refresh_poses()
         if self.wizard.step in CAPTURE:
             self.capture_pages[self.wizard.step].refresh_views()
             self._update_errors(self.wizard.step)
@@ -679,6 +699,8 @@ class CalibrationWizardWidget(QWidget):
         for job in list(self._jobs):
             job.wait()
         self._jobs.clear()
+        if self.pose_view is not None:
+            self.pose_view.close_view()
 
     def closeEvent(self, event) -> None:  # noqa: N802 - Qt override
         self.close_workers()

@@ -1,0 +1,128 @@
+"""The wizard's 3D view: where the boards were held, relative to the 3D sensor and the cameras.
+
+Draws a :class:`~thermoteach_app.core.calibration.poses3d.PoseScene`: the view pyramids of the
+3D sensor (white) and, once the session is computed, of the RGB (green) and thermal (orange)
+cameras, and every view's board as a translucent rectangle with its outline (the latest
+captured in yellow). A gap in the pose set (no board near an image corner, all boards at one
+distance or one tilt) shows as empty space in a pyramid. Every actor is made once; a refresh
+replaces the arrays of its mesh (``copy_from``). 3D sensor frame, metres; the camera starts
+behind and above the sensor. A pyvistaqt ``QtInteractor``: it needs OpenGL (tests under Xvfb,
+``gui3d``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pyvista as pv
+from numpy.typing import NDArray
+from PySide6.QtWidgets import QLabel, QVBoxLayout, QWidget
+from pyvistaqt import QtInteractor
+
+from thermoteach_app.core.calibration.poses3d import PoseScene
+
+FRUSTUM_RGB = {"sensor": (235, 235, 240), "rgb": (80, 210, 110), "thermal": (250, 150, 50)}
+BOARD_RGB = (120, 160, 235)
+LATEST_RGB = (255, 220, 40)
+BACKGROUND = ("#3a3e48", "#202227")
+
+
+def _segments(seg: NDArray[np.float64]) -> pv.PolyData:
+    """A line cell per (2, 3) segment of (K, 2, 3); none is a single hidden point."""
+    s = np.asarray(seg, dtype=np.float64).reshape(-1, 2, 3)
+    if not len(s):
+        return pv.PolyData(np.zeros((1, 3)))
+    pts = s.reshape(-1, 3)
+    k = len(s)
+    cells = np.c_[np.full(k, 2), np.arange(0, 2 * k, 2), np.arange(1, 2 * k, 2)]
+    return pv.PolyData(pts, lines=cells.ravel())
+
+
+def _quads(quads: list[NDArray[np.float64]]) -> pv.PolyData:
+    """A polygon per (4, 3) outline; none is a single hidden point."""
+    if not quads:
+        return pv.PolyData(np.zeros((1, 3)))
+    pts = np.vstack(quads)
+    k = len(quads)
+    faces = np.c_[np.full(k, 4), np.arange(4 * k).reshape(k, 4)]
+    return pv.PolyData(pts, faces=faces.ravel())
+
+
+def _outlines(quads: list[NDArray[np.float64]]) -> pv.PolyData:
+    segs = [np.stack([q, np.roll(q, -1, axis=0)], axis=1) for q in quads]
+    return _segments(np.concatenate(segs) if segs else np.zeros((0, 2, 3)))
+
+
+class PoseView3D(QWidget):
+    """The board poses and camera pyramids of a calibration session (see the module docstring)."""
+
+    def __init__(self, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self._closed = False
+        self._framed = False
+        self.scene: PoseScene | None = None
+        self.caption = QLabel("no views yet")
+        self.caption.setObjectName("paneInfo")
+        self.plotter = QtInteractor(self, auto_update=False)
+        self.plotter.set_background(BACKGROUND[0], top=BACKGROUND[1])
+        p = self.plotter
+        self.frustums = {name: _segments(np.zeros((0, 2, 3))) for name in FRUSTUM_RGB}
+        self.frustum_actors = {
+            name: p.add_mesh(mesh, color=FRUSTUM_RGB[name], line_width=2, name=f"frustum-{name}")
+            for name, mesh in self.frustums.items()
+        }
+        self.boards = _quads([])
+        self.board_actor = p.add_mesh(self.boards, color=BOARD_RGB, opacity=0.25, name="boards")
+        self.board_lines = _segments(np.zeros((0, 2, 3)))
+        self.board_line_actor = p.add_mesh(self.board_lines, color=BOARD_RGB, line_width=1, name="board-lines")
+        self.latest = _segments(np.zeros((0, 2, 3)))
+        self.latest_actor = p.add_mesh(self.latest, color=LATEST_RGB, line_width=3, name="latest")
+        for actor in (*self.frustum_actors.values(), self.board_actor, self.board_line_actor, self.latest_actor):
+            actor.visibility = False
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        layout.setSpacing(2)
+        layout.addWidget(self.plotter.interactor, 1)
+        layout.addWidget(self.caption)
+
+    def show_scene(self, scene: PoseScene, latest: str | None = None) -> None:
+        """Draw ``scene``; ``latest``: the view id drawn in yellow (the one just taken)."""
+        if self._closed:
+            return
+        self.scene = scene
+        for name, mesh in self.frustums.items():
+            seg = scene.frustums.get(name)
+            mesh.copy_from(_segments(seg if seg is not None else np.zeros((0, 2, 3))))
+            self.frustum_actors[name].visibility = seg is not None
+        quads = list(scene.boards.values())
+        self.boards.copy_from(_quads(quads))
+        self.board_lines.copy_from(_outlines(quads))
+        self.board_actor.visibility = self.board_line_actor.visibility = bool(quads)
+        last = scene.boards.get(latest) if latest is not None else None
+        self.latest.copy_from(_outlines([last] if last is not None else []))
+        self.latest_actor.visibility = last is not None
+        cams = ", ".join(n for n in ("sensor", "rgb", "thermal") if n in scene.frustums)
+        self.caption.setText(
+            f"{len(quads)} board pose(s) seen by the 3D sensor \N{MIDDLE DOT} view pyramids: {cams}"
+            + ("" if "rgb" in scene.frustums else " (RGB and thermal once computed)")
+        )
+        if not self._framed and len(scene.points):
+            self.reset_camera()
+            self._framed = True
+        self.plotter.render()
+
+    def reset_camera(self) -> None:
+        """From behind and above the 3D sensor, looking along its axis (y down in the sensor frame)."""
+        pts = self.scene.points if self.scene is not None else np.zeros((0, 3))
+        centre = pts.mean(axis=0) if len(pts) else np.array([0.0, 0.0, 0.5])
+        self.plotter.camera_position = [
+            (centre[0] + 0.6, centre[1] - 0.9, centre[2] - 1.4),
+            tuple(centre),
+            (0.0, -1.0, 0.0),
+        ]
+        self.plotter.reset_camera()
+
+    def close_view(self) -> None:
+        """Release the render window (call before the widget goes)."""
+        if not self._closed:
+            self._closed = True
+            self.plotter.close()
