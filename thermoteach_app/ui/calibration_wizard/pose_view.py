@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 import pyvista as pv
 from numpy.typing import NDArray
+from PySide6.QtGui import QResizeEvent
 from PySide6.QtWidgets import QLabel, QVBoxLayout, QWidget
 from pyvistaqt import QtInteractor
 
@@ -58,10 +59,11 @@ class PoseView3D(QWidget):
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self._closed = False
-        self._framed = False
+        self._framed: object = None
         self.scene: PoseScene | None = None
         self.caption = QLabel("no views yet")
         self.caption.setObjectName("paneInfo")
+        self.caption.setWordWrap(True)
         self.plotter = QtInteractor(self, auto_update=False)
         self.plotter.set_background(BACKGROUND[0], top=BACKGROUND[1])
         p = self.plotter
@@ -105,21 +107,41 @@ class PoseView3D(QWidget):
             f"{len(quads)} board pose(s) seen by the 3D sensor \N{MIDDLE DOT} view pyramids: {cams}"
             + ("" if "rgb" in scene.frustums else " (RGB and thermal once computed)")
         )
-        if not self._framed and len(scene.points):
+        # framed again when what is drawn changes in kind (the first board, the computed
+        # cameras), not on every view: the technician's own camera stays otherwise
+        key = (bool(quads), tuple(sorted(scene.frustums)))
+        if key != self._framed and len(scene.points):
             self.reset_camera()
-            self._framed = True
+            self._framed = key
         self.plotter.render()
 
     def reset_camera(self) -> None:
-        """From behind and above the 3D sensor, looking along its axis (y down in the sensor frame)."""
+        """From behind, above and beside the 3D sensor, the whole scene in view (y down in the sensor frame).
+
+        The camera is placed by hand (the bounding sphere at the narrower of the pane's two
+        view angles): VTK's own reset fits the vertical angle only and crops a tall, narrow pane.
+        """
         pts = self.scene.points if self.scene is not None else np.zeros((0, 3))
-        centre = pts.mean(axis=0) if len(pts) else np.array([0.0, 0.0, 0.5])
-        self.plotter.camera_position = [
-            (centre[0] + 0.6, centre[1] - 0.9, centre[2] - 1.4),
-            tuple(centre),
-            (0.0, -1.0, 0.0),
-        ]
-        self.plotter.reset_camera()
+        if not len(pts):
+            return
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        centre = 0.5 * (lo + hi)
+        radius = max(0.5 * float(np.linalg.norm(hi - lo)), 0.05)
+        widget = self.plotter.interactor
+        aspect = max(widget.width(), 1) / max(widget.height(), 1)
+        vfov = np.radians(self.plotter.camera.view_angle)
+        hfov = 2.0 * np.arctan(np.tan(vfov / 2.0) * aspect)
+        distance = 1.05 * radius / np.sin(min(vfov, hfov) / 2.0)
+        direction = np.array([0.35, -0.5, -0.8])
+        direction /= np.linalg.norm(direction)
+        self.plotter.camera_position = [tuple(centre + distance * direction), tuple(centre), (0.0, -1.0, 0.0)]
+        self.plotter.renderer.ResetCameraClippingRange()
+
+    def resizeEvent(self, event: QResizeEvent) -> None:  # noqa: N802 - Qt override
+        super().resizeEvent(event)
+        if self.scene is not None and not self._closed and len(self.scene.points):
+            self.reset_camera()  # the framing depends on the pane's shape
+            self.plotter.render()
 
     def close_view(self) -> None:
         """Release the render window (call before the widget goes)."""
