@@ -123,13 +123,15 @@ def test_drawing_on_the_rgb_pane_makes_the_drawn_stroke_record_performs(
     np.testing.assert_allclose(view.overlay, expected.pixels_rgb)
     view.grab()
 
-    # Record hands the simulator the drawn polyline at the chosen speed
+    # Record hands the simulator the drawn polyline at the chosen speed and pressure
     controls.speed_box.setValue(40.0)
+    controls.pressure_box.setValue(1.5)
     handed = []
     real_take = main_window_module.open_simulated_take
 
-    def take(base, stroke, speed_m_s, polyline_object_m=None):
-        spec = real_take(base, stroke, speed_m_s, polyline_object_m)  # a real cell: the path is on the object
+    def take(base, stroke, speed_m_s, polyline_object_m=None, pressure=1.0):
+        # a real cell: the path is on the object
+        spec = real_take(base, stroke, speed_m_s, polyline_object_m, pressure)
         handed.append(spec.simulation)
         raise ThermoTeachError("the test stops the take here")
 
@@ -141,6 +143,7 @@ def test_drawing_on_the_rgb_pane_makes_the_drawn_stroke_record_performs(
     assert len(handed) == 1
     config = handed[0]
     assert config.stroke == "polyline" and config.speed_m_s == pytest.approx(0.04)
+    assert config.pressure == pytest.approx(1.5)
     np.testing.assert_allclose(np.asarray(config.polyline_object_m), expected.polyline_object_m, atol=1e-12)
     assert dialogs == [("Cannot start the simulated stroke", "the test stops the take here")]
     # the preview comes back, with the drawing still chosen and drawable again

@@ -190,6 +190,14 @@ OPTIONS: tuple[_Option, ...] = (
         f"(default: {_d('contact_radius_m')})",
     ),
     _Option(
+        "--pressure",
+        "pressure",
+        _number,
+        "F",
+        "mean finger pressure, normalized: 1 nominal, 0.5 light, 1.5 firm; 0.3 to 2 "
+        f"(default: {_d('pressure')})",
+    ),
+    _Option(
         "--palm-scale",
         "palm_scale",
         _number,

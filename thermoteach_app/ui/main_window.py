@@ -64,7 +64,7 @@ from thermoteach_app.ui.sources import (
     open_simulated_take,
 )
 from thermoteach_app.ui.status_strip import StatusStripWidget
-from thermoteach_app.ui.teach_page import DEFAULT_SPEED_MM_S, DRAW_HINT, TeachPage
+from thermoteach_app.ui.teach_page import DEFAULT_PRESSURE, DEFAULT_SPEED_MM_S, DRAW_HINT, TeachPage
 from thermoteach_app.ui.workers import (
     FrameWorker,
     LiveEstimateWorker,
@@ -229,6 +229,7 @@ class MainWindow(QMainWindow):
         self.controls.clear_drawing_button.clicked.connect(self.clear_drawing)
         self.views.rgb_view.image_view.stroke_drawn.connect(self._on_stroke_drawn)
         self.controls.speed_box.valueChanged.connect(self._save_teach_settings)
+        self.controls.pressure_box.valueChanged.connect(self._save_teach_settings)
         self.worker.running_changed.connect(self._on_running_changed)
         self.session.analyse_object = self.thermal_display.mode == "object"
         self._on_source_changed(session.source)
@@ -341,6 +342,9 @@ class MainWindow(QMainWindow):
         c.stroke_box.setCurrentIndex(max(index, 0))
         try:
             c.speed_box.setValue(float(self.settings.value(app_settings.TEACH_SPEED, c.speed_box.value())))
+            c.pressure_box.setValue(
+                float(self.settings.value(app_settings.TEACH_PRESSURE, c.pressure_box.value()))
+            )
         except (TypeError, ValueError):
             pass
 
@@ -348,6 +352,7 @@ class MainWindow(QMainWindow):
         if self.controls.stroke != DRAWN_STROKE:  # a drawing belongs to this run of the app
             self.settings.setValue(app_settings.TEACH_STROKE, self.controls.stroke)
         self.settings.setValue(app_settings.TEACH_SPEED, self.controls.speed_box.value())
+        self.settings.setValue(app_settings.TEACH_PRESSURE, self.controls.pressure_box.value())
 
     # -- session events ------------------------------------------------------------------
     def _on_frame_changed(self, frame: Frame, truth: FrameTruth | None) -> None:
@@ -667,7 +672,7 @@ class MainWindow(QMainWindow):
             self.show_error("Cannot record", "no source is open")
             return False
         if spec.kind == SIMULATED and spec.simulation is not None:
-            stroke, speed = self.controls.stroke, self.controls.speed_m_s
+            stroke, speed, pressure = self.controls.stroke, self.controls.speed_m_s, self.controls.pressure
             polyline = self.controls.drawn_polyline_object_m if stroke == DRAWN_STROKE else None
             if stroke == DRAWN_STROKE and polyline is None:
                 self.show_error(
@@ -677,7 +682,7 @@ class MainWindow(QMainWindow):
             simulation = spec.simulation
             self._take_pending = True
             self.open_source(
-                lambda: open_simulated_take(simulation, stroke, speed, polyline),
+                lambda: open_simulated_take(simulation, stroke, speed, polyline, pressure),
                 f"simulated {'drawn' if stroke == DRAWN_STROKE else stroke} stroke",
                 on_opened=self._begin_take,
             )
@@ -1053,6 +1058,7 @@ class MainWindow(QMainWindow):
         self.thermal_display.set(ThermalRange())
         self.controls.stroke_box.setCurrentIndex(0)
         self.controls.speed_box.setValue(DEFAULT_SPEED_MM_S)
+        self.controls.pressure_box.setValue(DEFAULT_PRESSURE)
         self.settings.clear()  # the controls above wrote their defaults back
         self._apply_robot_settings(app_settings.RobotSettings())
         self.status_model.update(

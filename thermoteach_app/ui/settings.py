@@ -29,6 +29,7 @@ SESSIONS_ROOT = "sessions/root"
 RECENT_SESSIONS = "sessions/recent"
 TEACH_STROKE = "teach/stroke"
 TEACH_SPEED = "teach/speed_mm_s"
+TEACH_PRESSURE = "teach/pressure"
 CALIBRATION_FILE = "calibration/file"
 CALIBRATION_MAX_AGE = "calibration/max_age_days"
 MAX_RECENT = 8

@@ -120,13 +120,14 @@ def open_simulated_cell(
 
 
 def open_simulated_take(
-    base: Any, stroke: str, speed_m_s: float, polyline_object_m: Any = None
+    base: Any, stroke: str, speed_m_s: float, polyline_object_m: Any = None, pressure: float = 1.0
 ) -> SourceSpec:
-    """One take of the simulated finger: ``base`` (a ``SimulationConfig``) with ``stroke`` and speed, played once.
+    """One take of the simulated finger: ``base`` (a ``SimulationConfig``) with ``stroke``, speed and pressure, played once.
 
     The cell renders hover, approach, the stroke, lift-off and a short tail, then ends, so
     that Record captures exactly one stroke. For ``stroke="polyline"`` (a drawn stroke, see
     :func:`map_drawing`) ``polyline_object_m`` holds its (x, y) points in metres in the object frame.
+    ``pressure``: the finger's mean pressure, normalized (1 nominal; the simulator's ``pressure``).
 
     Raises
     ------
@@ -138,7 +139,7 @@ def open_simulated_take(
     )
     from dataclasses import replace
 
-    changes: dict[str, Any] = {"stroke": stroke, "speed_m_s": float(speed_m_s)}
+    changes: dict[str, Any] = {"stroke": stroke, "speed_m_s": float(speed_m_s), "pressure": float(pressure)}
     if stroke == DRAWN_STROKE:
         if polyline_object_m is None:
             raise ThermoTeachError("simulated take: no drawn stroke (draw one on the RGB image first)")

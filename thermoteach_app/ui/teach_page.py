@@ -43,6 +43,9 @@ if TYPE_CHECKING:
 #: Finger speeds the simulated take offers (mm/s): a calm teaching stroke is 20 to 50.
 SPEED_RANGE_MM_S = (5.0, 150.0)
 DEFAULT_SPEED_MM_S = 30.0
+#: Mean pressure of the simulated finger, normalized (the simulator's ``pressure``).
+PRESSURE_RANGE = (0.3, 2.0)
+DEFAULT_PRESSURE = 1.0
 #: How the stroke box names a stroke drawn over the RGB image.
 DRAWN_LABEL = "Drawn"
 #: Shown over the RGB image while the technician can draw there.
@@ -139,6 +142,16 @@ class TeachControlsWidget(QFrame):
         self.speed_box.setSuffix(" mm/s")
         self.speed_box.setValue(DEFAULT_SPEED_MM_S)
         self.speed_box.setToolTip("Speed of the simulated finger along the surface")
+        self.pressure_box = QDoubleSpinBox()
+        self.pressure_box.setRange(*PRESSURE_RANGE)
+        self.pressure_box.setDecimals(1)
+        self.pressure_box.setSingleStep(0.1)
+        self.pressure_box.setSuffix(" \N{MULTIPLICATION SIGN} nominal")
+        self.pressure_box.setValue(DEFAULT_PRESSURE)
+        self.pressure_box.setToolTip(
+            "Mean pressure of the simulated finger: 0.5 a light touch (a smaller contact patch, a "
+            "fainter trace), 1.5 a firm one"
+        )
         self.sim_box = QFrame()
         self.sim_box.setObjectName("simBox")
         sim = QGridLayout(self.sim_box)
@@ -148,6 +161,8 @@ class TeachControlsWidget(QFrame):
         sim.addWidget(self.stroke_box, 1, 1)
         sim.addWidget(QLabel("Speed"), 2, 0)
         sim.addWidget(self.speed_box, 2, 1)
+        sim.addWidget(QLabel("Pressure"), 3, 0)
+        sim.addWidget(self.pressure_box, 3, 1)
         sim.addWidget(self.clear_drawing_button, 1, 2)
 
         self.progress_label = QLabel("")
@@ -197,6 +212,11 @@ class TeachControlsWidget(QFrame):
     @property
     def speed_m_s(self) -> float:
         return self.speed_box.value() / 1000.0
+
+    @property
+    def pressure(self) -> float:
+        """Mean pressure of the simulated finger, normalized (1 = nominal)."""
+        return float(self.pressure_box.value())
 
     @property
     def drawn_polyline_object_m(self) -> tuple[tuple[float, float], ...] | None:
@@ -277,6 +297,7 @@ class TeachControlsWidget(QFrame):
         self._sync_button()
         self.stroke_box.setEnabled(not recording)
         self.speed_box.setEnabled(not recording)
+        self.pressure_box.setEnabled(not recording)
         self.clear_drawing_button.setEnabled(self._drawn is not None and not recording)
         self._refresh_figures()
 

@@ -108,3 +108,20 @@ def test_uneven_pressure_makes_older_spots_hotter():
     age = t - truth.times_s[inner]
     detrended = temp / np.sqrt(1.0 / (age + 0.3))
     assert np.corrcoef(detrended, pres)[0, 1] > 0.5
+
+
+def test_mean_pressure_scales_the_profile_the_contact_patch_and_the_trace():
+    # the same stroke and seed at nominal, light and firm pressure: the profile scales by the
+    # mean, the contact radius as its cube root (Hertz), and a firmer touch leaves a warmer trace
+    cells = {p: SimulatedCell(SimulationConfig(pressure=p, seed=3, **FAST)) for p in (0.5, 1.0, 1.5)}
+    truth = {p: c.stroke_truth() for p, c in cells.items()}
+    p1, r1 = truth[1.0].extra["pressure"], truth[1.0].extra["contact_radius_m"]
+    for p in (0.5, 1.5):
+        np.testing.assert_allclose(truth[p].extra["pressure"], p * p1, rtol=1e-12)
+        np.testing.assert_allclose(truth[p].extra["contact_radius_m"], r1 * np.cbrt(p), rtol=1e-12)
+    t = truth[1.0].extra["t_lift_s"] + 0.3
+    inner = slice(40, -40)
+    excess = {p: float(np.median(c.surface_excess_k(truth[1.0].polyline_sensor, t)[inner])) for p, c in cells.items()}
+    assert excess[0.5] < excess[1.0] < excess[1.5]
+    with pytest.raises(ValueError, match="pressure"):
+        SimulationConfig(pressure=2.5)

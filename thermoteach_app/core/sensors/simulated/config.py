@@ -98,6 +98,11 @@ class SimulationConfig:
         Skin tone (0..1 per channel) of the RGB rendering.
     object_rgb:
         Colour of the object; None takes the material's.
+    pressure:
+        Mean finger pressure, normalized: 1 nominal, 0.5 a light touch, 1.5 a firm one (0.3 to
+        2). It multiplies the pressure profile along the stroke: the contact patch's radius
+        grows as pressure^(1/3) (Hertz contact), and so do the trace's width and the dwell; the
+        trace's excess follows the contact quality (a light touch leaves a fainter trace).
     pressure_variation:
         Relative amplitude (0..1) of the non-uniform finger pressure along the stroke; 0.3 gives
         the paper's case of spots hotter than newer ones.
@@ -212,6 +217,7 @@ class SimulationConfig:
     finger_width_m: float = 0.016
     skin_rgb: tuple[float, float, float] = (0.87, 0.67, 0.55)
     object_rgb: tuple[float, float, float] | None = None
+    pressure: float = 1.0
     pressure_variation: float = 0.3
     contact_radius_m: float = 0.005
     trace_sigma0_m: float = 0.005
@@ -357,6 +363,8 @@ class SimulationConfig:
             self._fail(
                 "contact_radius_m", f"must be smaller than the finger radius {self.finger_width_m / 2}"
             )
+        if not (math.isfinite(float(self.pressure)) and 0.3 <= float(self.pressure) <= 2.0):
+            self._fail("pressure", "must be a normalized pressure between 0.3 and 2 (1 = nominal)")
         for name in ("pressure_variation", "depth_dropout"):
             v = float(getattr(self, name))
             if not (0.0 <= v <= 1.0):

@@ -366,14 +366,14 @@ def contact_quality(pressure: F64) -> F64:
     return p * (1.0 + CONTACT_HALF_PRESSURE) / (p + CONTACT_HALF_PRESSURE)
 
 
-def pressure_profile(s: F64, variation: float, rng: np.random.Generator) -> F64:
-    """Normalized pressure (M,) along arc length ``s`` (M,) m: 1 +- ``variation``, smooth (30 to 100 mm waves)."""
+def pressure_profile(s: F64, variation: float, rng: np.random.Generator, mean: float = 1.0) -> F64:
+    """Normalized pressure (M,) along arc length ``s`` (M,) m: ``mean`` x (1 +- ``variation``), smooth (30 to 100 mm waves)."""
     f = np.zeros_like(s)
     for _ in range(3):
         lam = rng.uniform(0.03, 0.10)
         f += rng.uniform(0.5, 1.0) * np.sin(2 * np.pi * s / lam + rng.uniform(0, 2 * np.pi))
     f /= max(float(np.max(np.abs(f))), 1e-9)
-    return np.clip(1.0 + variation * f, 0.2, 2.0)
+    return np.clip(mean * np.clip(1.0 + variation * f, 0.2, 2.0), 0.1, 4.0)
 
 
 def plan_stroke(cfg: SimulationConfig, obj: Mesh, rng: np.random.Generator) -> StrokePlan:
@@ -397,7 +397,7 @@ def plan_stroke(cfg: SimulationConfig, obj: Mesh, rng: np.random.Generator) -> S
     xy_i = np.stack([np.interp(si, s3, dense[:, 0]), np.interp(si, s3, dense[:, 1])], axis=1)
     points, normals = project_onto(obj, xy_i)
     arclength = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
-    pressure = pressure_profile(arclength, cfg.pressure_variation, rng)
+    pressure = pressure_profile(arclength, cfg.pressure_variation, rng, cfg.pressure)
     radius = cfg.contact_radius_m * np.cbrt(pressure)
     t_touch = cfg.hover_s + cfg.approach_s
     times = t_touch + arclength / cfg.speed_m_s
