@@ -73,7 +73,10 @@ def test_a_zigzag_sampled_off_its_corners_keeps_them_as_the_finger_drew_them():
     kept = _contact_dev(_plan_base(pts), truth)
     cut = _contact_dev(_plan_base(pts, corners=None), truth)
     # the samples 2.5 mm either side cut each 106 degree corner by 2.5 mm x sin(53 deg) = 2.0 mm
-    assert cut.max() > 1.5e-3
+    # along their chord; the modified Akima curve through them bulges back about half of it
+    # (the smoothing leaves a 106 degree turn alone): still more than 1 mm, and well beyond
+    # the path that keeps the corners (whose worst is the samples' own jitter)
+    assert cut.max() > 1.0e-3 and cut.max() > kept.max() + 0.3e-3
     # kept: no further from the true zigzag than the samples' own jitter
     assert kept.max() <= point_polyline_distances(pts, truth).max() + 0.05e-3
 
@@ -193,3 +196,20 @@ def test_a_path_through_a_half_turn_of_roll_exports_continuous_rotation_vectors(
     ).magnitude()
     assert np.all(steps <= 2 * turns + 1e-6)
     np.testing.assert_allclose(Rotation.from_rotvec(v[:, 3:]).as_matrix(), path.rotations, atol=1e-9)
+
+
+def test_smooth_curve_leaves_a_sparsely_sampled_tight_turn_alone():
+    # 6 mm steps on an 8 mm circle (0.75 rad a step): a quadratic over five points pulls the
+    # turn in; with the half-chord bound (0.9 rad) the points stay where they are
+    r = 0.008
+    th = np.arange(0.0, 4.0, 0.006 / r)
+    circle = r * np.column_stack([np.cos(th), np.sin(th), np.zeros_like(th)])
+    radius = lambda p: np.linalg.norm(p[:, :2], axis=1)  # noqa: E731
+    assert np.max(np.abs(radius(smooth_curve(circle, 5)) - r)) > 0.3e-3
+    np.testing.assert_allclose(smooth_curve(circle, 5, max_turn_rad=0.9), circle, atol=1e-15)
+    # a gentle curve (a 48 mm radius, 1 mm steps) is smoothed as before, but for the second and
+    # the last but one point, whose window would be a 3-point line: they stay
+    big = 0.048 * np.column_stack([np.cos(th / 6), np.sin(th / 6), np.zeros_like(th)])
+    capped, free = smooth_curve(big, 5, max_turn_rad=0.9), smooth_curve(big, 5)
+    np.testing.assert_allclose(capped[2:-2], free[2:-2], atol=1e-15)
+    np.testing.assert_allclose(capped[[1, -2]], big[[1, -2]], atol=1e-15)

@@ -4,6 +4,7 @@ from robot_support import T_BASE_SENSOR, plan, stroke_sensor
 
 from thermoteach_app.core.robot.interpolate import tcp_matrix
 from thermoteach_app.core.robot.kinematics import forward_kinematics
+from thermoteach_app.core.robot.planner import PlanConfig, plan_robot_path
 
 
 def test_contact_points_reach_the_base_frame_and_tool_points_into_the_surface():
@@ -140,3 +141,31 @@ def test_elbow_below_the_base_plane_is_a_failing_check():
     assert "mm above the base plane" in report.failures[0].detail
     off = CheckConfig(**steps, min_elbow_height_m=None)
     assert check_path(model, forward_kinematics(model, q), q, config=off).ok
+
+
+@pytest.mark.parametrize("step_m", [0.003, 0.005, 0.008])
+def test_a_tight_circle_is_not_pulled_in_by_the_smoothing(step_m):
+    # a 10 mm radius turn (the corpus spirals' inner turns) sampled at 30, 50 and 80 mm/s at
+    # 10 Hz: the smoothing (a local quadratic over 5 points, or none where only 3 would fit in
+    # its span) keeps the waypoints on the circle; a mean over 3 points 5 mm apart would lie
+    # r (1 - (1 + 2 cos a) / 3) = 0.82 mm inside it (a = 5 mm / r)
+    r = 0.01
+    th = np.arange(0.0, 1.6 * np.pi, step_m / r)
+    base = np.column_stack([0.3 + r * np.cos(th), 0.4 + r * np.sin(th), np.full(th.size, -0.03)])
+    inv = T_BASE_SENSOR.inverse()
+    normals = inv.apply_vectors(np.tile([0.0, 0.0, 1.0], (th.size, 1)))
+    times = np.arange(th.size) * 0.1  # 10 Hz: the finger moves, no stall
+    path = plan_robot_path(inv.apply(base), normals, T_BASE_SENSOR, "ur5e", PlanConfig(), times_s=times)
+    cp = path.positions_m[path.kinds == 1]
+    radial = np.abs(np.hypot(cp[:, 0] - 0.3, cp[:, 1] - 0.4) - r)
+    assert radial.max() < 0.2e-3
+    # without the bound on the window's turn, five points 5 mm apart pull it in
+    loose = plan_robot_path(
+        inv.apply(base), normals, T_BASE_SENSOR, "ur5e", PlanConfig(smoothing_max_turn_rad=None), times_s=times
+    )
+    cl = loose.positions_m[loose.kinds == 1]
+    pulled = np.abs(np.hypot(cl[:, 0] - 0.3, cl[:, 1] - 0.4) - r).max()
+    if step_m == 0.005:
+        assert pulled > 0.5e-3
+    mean3 = r * (1 - (1 + 2 * np.cos(0.005 / r)) / 3)
+    assert mean3 == pytest.approx(0.82e-3, abs=0.01e-3)

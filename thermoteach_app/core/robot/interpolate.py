@@ -110,7 +110,7 @@ def smooth_series(values: ArrayLike, window: int, ends: str = "kept") -> F64:
     return out
 
 
-def smooth_curve(positions: ArrayLike, window: int) -> F64:
+def smooth_curve(positions: ArrayLike, window: int, max_turn_rad: float | None = None) -> F64:
     """Local quadratic regression of (N, k) points over ``window`` points, in arc length; ends kept.
 
     Each point becomes the value at its own arc length of the least-squares quadratic (in the
@@ -121,6 +121,14 @@ def smooth_curve(positions: ArrayLike, window: int) -> F64:
     turns of the stroke corpus's spirals); a local quadratic follows a circle to third order
     and keeps a straight line exactly, still averaging the estimator's jitter (by
     ``sqrt(17/35)`` at 5 points, against ``sqrt(1/5)`` for the mean).
+
+    The third-order fit holds while the window turns little: over a tight turn sampled
+    sparsely (a 10 mm radius every 5 mm: 0.5 rad a step) a quadratic in chord length pulls the
+    curve in by most of a millimetre. With ``max_turn_rad`` the window shrinks at each point
+    until the angle between its two half-chords (from the window's first point to the centre,
+    from the centre to its last) is at most that, and a point whose window would be a 3-point
+    line (biased by the curvature times a third of the spacing squared; so also the second and
+    the last but one point) is kept as it is.
     """
     v = np.asarray(positions, dtype=np.float64)
     if v.ndim != 2:
@@ -131,8 +139,21 @@ def smooth_curve(positions: ArrayLike, window: int) -> F64:
     if half < 1 or n < 3:
         return out
     s = arc_length(v)
+
+    def chord_turn(i: int, h: int) -> float:
+        a, b = v[i] - v[i - h], v[i + h] - v[i]
+        c = float(np.dot(a, b)) / max(float(np.linalg.norm(a) * np.linalg.norm(b)), 1e-30)
+        return float(np.arccos(np.clip(c, -1.0, 1.0)))
+
     for i in range(1, n - 1):
         h = min(i, n - 1 - i, half)
+        if max_turn_rad is not None and half >= 2:
+            # the turn between the window's two half-chords: the points' jitter averages out
+            # over a chord, a real turn does not
+            while h >= 2 and chord_turn(i, h) > max_turn_rad:
+                h -= 1
+            if h < 2:
+                continue  # a 3-point window is a line, which cuts a turn: the point stays
         x = s[i - h : i + h + 1] - s[i]
         scale = max(float(np.abs(x).max()), 1e-12)
         x = x / scale

@@ -47,8 +47,22 @@ class PlanConfig:
         cutting corners much at its 15 points per 15 cm. 0 or 1 turns smoothing off.
     smoothing_max_m:
         The window never spans more than this along the stroke (fewer points where they are
-        sparse): 12 mm, four steps of the estimator's 3 mm at 30 mm/s and 10 Hz. Averaging
-        over a longer stretch cuts a curve by millimetres.
+        sparse): 25 mm, five points 5 mm apart (50 mm/s at 10 Hz). The smoothing is a local
+        quadratic (:func:`~thermoteach_app.core.robot.interpolate.smooth_curve`), which follows a
+        circle to third order, so the span costs no corner of a curve; a window that would
+        come down to 3 points is no smoothing at all: a 3-point fit is a line, which pulls a
+        curve inward by its curvature times a third of the spacing squared (0.8 mm on a 10 mm
+        radius sampled every 5 mm, the corpus's spirals), more than the estimator's jitter it
+        would average (0.3 mm). Before: 12 mm, when the points scattered 1 mm (on the stroke
+        corpus, classical labels, with ``smoothing_max_turn_rad``: 38 -> 38 strokes within 2 mm
+        max, 33 -> 37 within 1 mm p95; truth labels 41 -> 40 and 38 -> 38).
+    smoothing_max_turn_rad:
+        Where the window's two half-chords meet at more than this angle (0.9 rad, 52 degrees),
+        the window shrinks there, down to no smoothing (``smooth_curve``): a tight turn sampled
+        sparsely is no smooth curve to a quadratic (a 10 mm radius every 5 mm: 0.8 mm inside
+        it with five points, 0.08 mm with the bound). The chords, not the single steps, so
+        that a quarter resolution's 1-2 mm jitter does not switch its smoothing off. None: the
+        window as it is.
     roll_mode:
         ``"travel"`` (alias ``"path"``): the tool x axis follows the direction of travel where
         the finger moves reliably, held through stalls, blended through corners
@@ -132,7 +146,8 @@ class PlanConfig:
     """
 
     smoothing_window: int = 5
-    smoothing_max_m: float = 0.012
+    smoothing_max_m: float = 0.025
+    smoothing_max_turn_rad: float | None = 0.9
     roll_mode: RollMode = "travel"
     reference_x: tuple[float, float, float] = (1.0, 0.0, 0.0)
     roll_offset_rad: float = 0.0
@@ -162,14 +177,15 @@ DEFAULT_PLAN = PlanConfig()
 
 
 def _smoothing_points(p: F64, config: PlanConfig) -> int:
-    """The smoothing window in points: ``smoothing_window``, but spanning at most ``smoothing_max_m``."""
+    """The smoothing window in points: ``smoothing_window``, spanning at most ``smoothing_max_m``; 1 below 5."""
     if config.smoothing_window < 3 or p.shape[0] < 3:
         return 1
     spacing = float(np.median(np.linalg.norm(np.diff(p, axis=0), axis=1)))
     if spacing <= 0:
         return int(config.smoothing_window)
     span = int(config.smoothing_max_m / spacing)  # steps the window may cover
-    return int(min(config.smoothing_window, 2 * (span // 2) + 1))
+    window = int(min(config.smoothing_window, 2 * (span // 2) + 1))
+    return window if window >= 5 else 1  # 3 points: a line through them, biased on a curve
 
 
 def _plan_stroke(
@@ -187,7 +203,7 @@ def _plan_stroke(
     if window >= 3:
         bounds = np.concatenate([[0], breaks, [p.shape[0] - 1]])
         for a, b in zip(bounds[:-1], bounds[1:], strict=True):
-            p[a : b + 1] = smooth_curve(p[a : b + 1], window)  # ends (and corners) kept
+            p[a : b + 1] = smooth_curve(p[a : b + 1], window, config.smoothing_max_turn_rad)
         nrm = smooth_series(nrm, window, ends="shrink")  # an end normal is no fixed point
         if config.normal_smoothing_m:
             nrm = smooth_over_length(nrm, p, config.normal_smoothing_m)
