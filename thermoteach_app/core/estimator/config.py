@@ -235,10 +235,13 @@ class EstimatorConfig:
         inverse-variance weighted mean: the anchor moved by the heat's offset times
         ``anchor_sigma_m**2 / (anchor_sigma_m**2 + heat_sigma_m**2)``. A predicted anchor (the
         hand hides the finger) is not a measurement and takes the heat's whole offset, as a
-        ``ring`` anchor does. Defaults 0.4 mm and 1.0 mm (weight 0.14): on the simulated
-        stroke corpus the fingertip's foot lay 0.3-0.4 mm (mean) from the true stroke and the
-        heat's lateral point 0.7-0.9 mm, with 2-3 mm outliers on curves, where the track's
-        chord direction is least sure. The simulated fingertip is a rigid or slightly flattened
+        ``ring`` anchor does. Defaults 0.4 mm and, for ``heat_sigma_m=None``, 1.0 mm for one
+        frame's posterior (weight 0.14) and 0.5 mm for ``spatiotemporal``'s ridge vertex over
+        the cooling window (weight 0.39): on the simulated stroke corpus the fingertip's foot
+        lay 0.3-0.4 mm (mean) from the true stroke and divergence's lateral point 0.7-0.9 mm,
+        with 2-3 mm outliers on curves, where the track's chord direction is least sure; the
+        corpus's kept points were best at those two values (median mean deviation 0.325 mm
+        for divergence, 0.344 mm with 0.5; spatiotemporal 0.290 mm with 0.5, 0.330 with 1.0). The simulated fingertip is a rigid or slightly flattened
         capsule, the model the fit assumes; a real finger's pad deforms, and on a real cell the
         anchor's sigma should be measured (``bench/bench_stroke_corpus.py --set``) and raised.
         ``heat_sigma_m=0``: the heat's offset whole (the estimator before this fusion);
@@ -330,7 +333,7 @@ class EstimatorConfig:
     heat_refines: str = "lateral"
     heat_max_offset_m: float = 0.004
     anchor_sigma_m: float = 0.0004
-    heat_sigma_m: float = 0.001
+    heat_sigma_m: float | None = None
     travel_chord_m: float = 0.003
     lateral_slab_m: float = 0.006
     smooth_track: bool = True
@@ -401,7 +404,6 @@ class EstimatorConfig:
             "surface_tolerance_m",
             "heat_max_offset_m",
             "anchor_sigma_m",
-            "heat_sigma_m",
             "analysis_spacing_m",
             "pair_min_distance_m",
             "prior_weight",
@@ -415,7 +417,13 @@ class EstimatorConfig:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and value >= 0):
                 raise ValueError(f"EstimatorConfig.{name} must be a non-negative number, got {value!r}")
-        if self.anchor_sigma_m == 0 and self.heat_sigma_m == 0:
+        if self.heat_sigma_m is not None and not (
+            isinstance(self.heat_sigma_m, int | float) and self.heat_sigma_m >= 0
+        ):
+            raise ValueError(
+                f"EstimatorConfig.heat_sigma_m must be a non-negative number or None, got {self.heat_sigma_m!r}"
+            )
+        if self.anchor_sigma_m == 0 and self.effective_heat_sigma_m == 0:
             raise ValueError(
                 "EstimatorConfig.anchor_sigma_m and heat_sigma_m are both 0: "
                 "the fusion of anchor and heat is undefined"
@@ -467,6 +475,17 @@ class EstimatorConfig:
         if self.prior_sigma_m is not None:
             return float(self.prior_sigma_m)
         return 0.003 if self.anchor_method == "fingertip" else 0.008
+
+    @property
+    def effective_heat_sigma_m(self) -> float:
+        """The heat point's lateral sigma in metres: ``heat_sigma_m``, or the method's own.
+
+        0.5 mm for ``spatiotemporal``'s ridge over the cooling window, 1.0 mm for one frame's
+        posterior.
+        """
+        if self.heat_sigma_m is not None:
+            return float(self.heat_sigma_m)
+        return 0.0005 if self.method == "spatiotemporal" else 0.001
 
     def replace(self, **changes: Any) -> EstimatorConfig:
         """A copy with some fields changed (validated again)."""

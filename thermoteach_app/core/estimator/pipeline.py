@@ -893,6 +893,7 @@ class ContactEstimator:
         """Weight of the heat's offset from the anchor in the contact point, in [0, 1].
 
         The inverse-variance weight ``anchor_sigma_m**2 / (anchor_sigma_m**2 + heat_sigma_m**2)``
+        (``effective_heat_sigma_m``: the method's own when ``heat_sigma_m`` is None)
         for a fingertip anchor measured in its frame; 1 for a predicted anchor (the hand hid the
         finger: only the heat measured the contact) and for ``ring`` anchors (the centroid of
         the visible ring is not the contact).
@@ -900,7 +901,7 @@ class ContactEstimator:
         cfg = self.config
         if prev.predicted or cfg.anchor_method != "fingertip":
             return 1.0
-        va, vh = cfg.anchor_sigma_m**2, cfg.heat_sigma_m**2
+        va, vh = cfg.anchor_sigma_m**2, cfg.effective_heat_sigma_m**2
         return va / (va + vh)
 
     def _sample_pending(
