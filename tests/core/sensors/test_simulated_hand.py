@@ -129,7 +129,9 @@ def test_soft_fingertip_patch_follows_the_pressure():
         hand = cell.hand_state(float(t))
         foot, _, _, pressure = p.state(float(t))
         v = hand.vertices_world
-        on = np.abs(v[:, 2] - PLATE_TOP_Z) < 1e-9
+        # flattened onto the plane through the contact foot, which the simulator finds by
+        # open3d's float32 ray cast: on the plate to its precision (2^-25 m near 0.25 m)
+        on = np.abs(v[:, 2] - PLATE_TOP_Z) < 1e-7
         r_flat = np.linalg.norm(v[on, :2] - foot[:2], axis=1).max()
         assert r_flat == pytest.approx(
             cfg.contact_radius_m * np.cbrt(pressure), rel=1e-4

@@ -76,7 +76,7 @@ def test_sensor_sees_the_plate_at_the_configured_angle_and_distance(view_deg, az
     assert inliers.mean() > 0.75  # at 70 degrees the front wall fills 15 % of the object pixels
     # Closed form: the optical axis (sensor z) makes the view angle with the plate's normal, the
     # image x axis is horizontal, and the sensor is d cos(theta) + 1 cm above the plate's top.
-    angle = np.degrees(np.arccos(abs(normal[2])))
+    angle = np.degrees(np.arccos(min(abs(normal[2]), 1.0)))  # a unit normal's |z| can round above 1
     assert angle == pytest.approx(view_deg, abs=0.05)
     assert abs(normal[0]) < 1e-3
     assert offset == pytest.approx(
