@@ -419,9 +419,9 @@ class MainWindow(QMainWindow):
             hint = "Preparing the simulated finger's stroke\N{HORIZONTAL ELLIPSIS}"
         elif kind == SIMULATED:
             hint = (
-                "Pick a stroke (or drag over the object in the RGB pane to draw one) and a speed, "
-                "then press Record: the simulated finger performs it, the recording stops by itself "
-                "at its end."
+                "Pick a stroke (or draw one: drag over the object in the RGB pane, or press Draw "
+                "in the 3D cloud), a speed and a pressure, then press Record: the simulated finger "
+                "performs it, the recording stops by itself at its end."
             )
         else:
             hint = "Press Record, stroke the work object with one finger, press Stop."

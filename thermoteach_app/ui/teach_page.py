@@ -114,6 +114,10 @@ class TeachControlsWidget(QFrame):
         )
         for label in (self.elapsed_label, self.frames_label, self.disk_label, self.live_label):
             label.setObjectName("teachFigure")
+        # widths for the longest figures, so the panel does not shift as they change
+        metrics = self.live_label.fontMetrics()
+        self.live_label.setMinimumWidth(metrics.horizontalAdvance("9999 contact points, 999 frames skipped"))
+        self.elapsed_label.setMinimumWidth(metrics.horizontalAdvance("00:00:00.0"))
         figures = QGridLayout()
         figures.addWidget(QLabel("Elapsed"), 0, 0)
         figures.addWidget(self.elapsed_label, 0, 1)
@@ -183,6 +187,8 @@ class TeachControlsWidget(QFrame):
         self.hint_label = QLabel("")
         self.hint_label.setObjectName("teachHint")
         self.hint_label.setWordWrap(True)
+        # the hint takes the width left over and wraps in it; its text never pushes the rest
+        self.hint_label.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
 
         layout = QHBoxLayout(self)
         layout.setContentsMargins(8, 6, 8, 6)
