@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
+from thermoteach_app.core.estimator.candidates import median_spacing
 from thermoteach_app.core.frames import FusedCloud, Label
 from thermoteach_app.core.fusion import fuse_frame
-from thermoteach_app.core.live_cloud import LiveCloud, cloud_snapshot, median_spacing_m, thin_indices
+from thermoteach_app.core.live_cloud import LiveCloud, cloud_snapshot, thin_indices
 from thermoteach_app.core.live_estimate import LiveEstimate
 from thermoteach_app.core.segmentation import segment
 from thermoteach_app.core.sensors.simulated.cell import SimulatedCell
@@ -59,7 +60,7 @@ def test_laplacian_of_a_paraboloid_trace_is_its_closed_form():
     snap = cloud_snapshot(7, cloud, labels, max_points=4000, laplacian=True)
     assert len(snap) <= 4000 and snap.n_fused == n and snap.frame_index == 7
     # thinned 10000 -> 4000: the spacing grows by ~sqrt(2.5) and the radius with it
-    assert median_spacing_m(snap.xyz_sensor_m[snap.labels == int(Label.OBJECT)].astype(float)) > 0.0012
+    assert median_spacing(snap.xyz_sensor_m[snap.labels == int(Label.OBJECT)].astype(float)) > 0.0012
     lap = snap.laplacian_k_per_m2
     obj = snap.labels == int(Label.OBJECT)
     assert np.all(np.isnan(lap[~obj]))

@@ -98,18 +98,6 @@ def thin_indices(labels: NDArray[np.integer], max_points: int) -> NDArray[np.int
     return np.sort(np.concatenate([hand, rest[::stride]]))
 
 
-def median_spacing_m(points_m: NDArray[np.float64], sample: int = 2000) -> float:
-    """Median distance from a point to its nearest neighbour (over at most ``sample`` points), metres."""
-    from scipy.spatial import cKDTree
-
-    pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
-    if len(pts) < 2:
-        return 0.0
-    probe = pts[:: max(1, len(pts) // sample)]
-    d, _ = cKDTree(pts).query(probe, k=2)
-    return float(np.median(d[:, 1]))
-
-
 def cloud_snapshot(
     frame_index: int,
     cloud: FusedCloud,
@@ -136,6 +124,7 @@ def cloud_snapshot(
     stages = dict(stage_s or {})
     lap = None
     if laplacian:
+        from thermoteach_app.core.estimator.candidates import median_spacing
         from thermoteach_app.core.estimator.laplacian import surface_laplacian
 
         t0 = time.perf_counter()
@@ -143,7 +132,7 @@ def cloud_snapshot(
         on = np.flatnonzero((lab_k == int(Label.OBJECT)) & np.isfinite(temp))
         if on.size >= 20:
             pts = xyz[on].astype(np.float64)
-            radius = max(laplacian_radius_m, 3.0 * median_spacing_m(pts))
+            radius = max(laplacian_radius_m, 3.0 * median_spacing(pts))
             lap[on] = surface_laplacian(pts, temp[on].astype(np.float64), radius=radius)
         stages["laplacian"] = time.perf_counter() - t0
     return CloudSnapshot(
@@ -236,17 +225,10 @@ class LiveCloud:
         if item[0] == "fused":
             _, index, cloud, labels, stages = item
         else:
-            from thermoteach_app.core.fusion import fuse_frame
-            from thermoteach_app.core.segmentation import segment
+            from thermoteach_app.core.live_estimate import fuse_and_label
 
             _, frame, truth = item
-            t0 = time.perf_counter()
-            cloud = fuse_frame(frame, self.rig)
-            t1 = time.perf_counter()
-            labels_px = None if truth is None else truth.labels
-            method = "truth" if self.segmentation == "truth" and labels_px is not None else "classical"
-            labels = segment(cloud, method, truth_pixel_labels=labels_px, segmenter=self._segmenter)
-            stages = {"fusion": t1 - t0, "segmentation": time.perf_counter() - t1}
+            cloud, labels, stages = fuse_and_label(frame, truth, self.rig, self.segmentation, self._segmenter)
             index = frame.index
         snap = cloud_snapshot(
             index, cloud, labels, max_points=self.max_points, laplacian=self.laplacian, stage_s=stages

@@ -20,7 +20,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -82,6 +82,27 @@ def project_to_camera(points_sensor_m: NDArray[np.floating], rig: Rig, camera: s
     return uv
 
 
+def fuse_and_label(
+    frame: Frame, truth: FrameTruth | None, rig: Rig, segmentation: str, segmenter: Any
+) -> tuple[FusedCloud, NDArray[np.int8], dict[str, float]]:
+    """Fuse a frame (module 1) and label its points; the cloud, the labels and the seconds per stage.
+
+    ``segmentation`` ``"truth"`` uses the simulator's labels when the frame has them, else (and
+    for ``"classical"``) the stream's ``segmenter`` (a ``ClassicalSegmenter``, whose background
+    model grows frame by frame): the rule of the processing after Stop.
+    """
+    from thermoteach_app.core.fusion import fuse_frame
+    from thermoteach_app.core.segmentation import segment
+
+    t0 = time.perf_counter()
+    cloud = fuse_frame(frame, rig)
+    t1 = time.perf_counter()
+    labels_px = None if truth is None else truth.labels
+    method = "truth" if segmentation == "truth" and labels_px is not None else "classical"
+    labels = segment(cloud, method, truth_pixel_labels=labels_px, segmenter=segmenter)
+    return cloud, labels, {"fusion": t1 - t0, "segmentation": time.perf_counter() - t1}
+
+
 class LiveEstimate:
     """Frame-by-frame contact estimation of one take (see the module docstring).
 
@@ -139,22 +160,14 @@ class LiveEstimate:
         if item is None:
             return None
         from thermoteach_app.core.estimator.source import split_cloud
-        from thermoteach_app.core.fusion import fuse_frame
-        from thermoteach_app.core.segmentation import segment
 
         frame, truth = item
-        t0 = time.perf_counter()
-        cloud = fuse_frame(frame, self.rig)
-        t1 = time.perf_counter()
-        labels_px = None if truth is None else truth.labels
-        method = "truth" if self.segmentation == "truth" and labels_px is not None else "classical"
-        labels = segment(cloud, method, truth_pixel_labels=labels_px, segmenter=self._segmenter)
+        cloud, labels, stages = fuse_and_label(frame, truth, self.rig, self.segmentation, self._segmenter)
         t2 = time.perf_counter()
         obj, temp, hand, pix = split_cloud(cloud, labels)
         surface = cloud.xyz[labels == int(Label.OBJECT)]
         new = self._estimator.step(frame.index, frame.time_s, obj, temp, hand, pix, surface_points=surface)
-        t3 = time.perf_counter()
-        stages = {"fusion": t1 - t0, "segmentation": t2 - t1, "estimator": t3 - t2}
+        stages["estimator"] = time.perf_counter() - t2
         with self._lock:
             self._points += new
             self._done += 1

@@ -220,6 +220,18 @@ def _denoise(
     return out
 
 
+def _components(points_m: NDArray[np.float64], radius_m: float) -> NDArray[np.int32]:
+    """(N,) component of each point in the graph linking points closer than ``radius_m``."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    n = len(points_m)
+    pairs = cKDTree(points_m).query_pairs(radius_m, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    return connected_components(graph, directed=False)[1]
+
+
 def _standing_out(
     xyz: NDArray[np.float64],
     pending: NDArray[np.bool_],
@@ -239,16 +251,11 @@ def _standing_out(
     front of the surface (the hand's parts neither skin-coloured nor warm, as the background
     rule takes them). A phantom lies in the surface and stands out of nothing.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
 
     out = np.zeros(len(xyz), dtype=bool)
     idx = np.flatnonzero(pending)
-    pairs = cKDTree(xyz[idx]).query_pairs(cfg.group_radius_m, output_type="ndarray")
-    n = len(idx)
-    graph = coo_matrix((np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    _, group = connected_components(graph, directed=False)
+    group = _components(xyz[idx], cfg.group_radius_m)
     big = np.flatnonzero(np.bincount(group) >= cfg.min_component_points)
     if not len(big):
         return out
@@ -345,18 +352,11 @@ def _grow(
     background can be the hand itself, where the hand covered it since the first frame;
     :func:`_standing_out` looks at the surface around them).
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-    from scipy.spatial import cKDTree
-
     idx = np.flatnonzero(seed | allowed)
     n_seed = int(seed.sum())
     if n_seed == 0:
         return seed, seed.copy()
-    pairs = cKDTree(xyz[idx]).query_pairs(radius_m, output_type="ndarray")
-    n = len(idx)
-    graph = coo_matrix((np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    _, comp = connected_components(graph, directed=False)
+    comp = _components(xyz[idx], radius_m)
     k = int(comp.max()) + 1
     seeded = np.zeros(k, dtype=bool)
     seeded[comp[seed[idx]]] = True
