@@ -108,3 +108,56 @@ def strict_fake(cls: type, behaviour: Callable[[str, tuple], Any]) -> Any:
 
         getattr(fake, name).side_effect = side_effect
     return fake
+
+
+class FakeRtde:
+    """The ur_rtde boundary: autospec instances of the real classes that record their calls.
+
+    A method name the real classes lack, or arguments no overload of the real method takes,
+    fails the test (strict_fake above); scripted failures on top.
+    """
+
+    def __init__(self, log, protective_after=None, disconnect_after=None, busy_polls=2, on_poll=None):
+        self.log = log
+        self.polls = 0
+        self.protective_after = protective_after
+        self.disconnect_after = disconnect_after
+        self.busy_polls = busy_polls
+        self.on_poll = on_poll
+        self.tcp_offset = [0.0] * 6
+        self.tcp_pose = [0.0] * 6
+
+    def control(self, host):
+        import rtde_control
+
+        self.log.append(("RTDEControlInterface", host))
+        return strict_fake(rtde_control.RTDEControlInterface, self._answer)
+
+    def receive(self, host):
+        import rtde_receive
+
+        self.log.append(("RTDEReceiveInterface", host))
+        return strict_fake(rtde_receive.RTDEReceiveInterface, self._answer)
+
+    def _answer(self, name, args):
+        self.log.append((name, *args))
+        if name == "isConnected":
+            return self.disconnect_after is None or self.polls < self.disconnect_after
+        if name == "isProtectiveStopped":
+            return self.protective_after is not None and self.polls >= self.protective_after
+        if name == "isEmergencyStopped":
+            return False
+        if name == "getAsyncOperationProgress":
+            self.polls += 1
+            if self.on_poll:
+                self.on_poll(self.polls)
+            return 1 if self.polls % (self.busy_polls + 1) else -1
+        if name in ("moveJ", "moveL", "setTcp", "freedriveMode", "endFreedriveMode"):
+            return True
+        if name == "getTCPOffset":
+            return list(self.tcp_offset)
+        if name == "getActualTCPPose":
+            return list(self.tcp_pose)
+        if name == "getActualQ":
+            return [0.0] * 6
+        return None

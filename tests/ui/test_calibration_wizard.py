@@ -202,3 +202,83 @@ def test_calibrate_page_holds_the_wizard_in_its_guided_tab(qtbot, tmp_path):
     page.tabs.setCurrentIndex(0)  # hidden: the live loop stops
     assert w._live_job is None and not w._timer.isActive()
     w.close_workers()
+
+
+def test_robot_registration_with_a_real_ur_in_freedrive(qtbot, tmp_path):
+    """A UR over RTDE (faked at the ur_rtde boundary): connect, the TCP checked, freedrive, capture."""
+    from tests.support.rtde_fake import FakeRtde
+    from thermoteach_app.core.calibration.touch_probe import RobotTouchProbe
+    from thermoteach_app.core.robot.ur_rtde_backend import URRtdeRobot
+    from thermoteach_app.ui.calibration_wizard import CalibrationWizardWidget, simulated_wizard
+
+    wizard, cell = simulated_wizard(tmp_path / "s", scale=0.3, seed=5, cfg=CFG)
+    wizard.go_to(EXTRINSICS, override=True)
+    log: list = []
+    fake = FakeRtde(log)
+    probe = RobotTouchProbe(
+        URRtdeRobot(
+            "10.0.0.7", control_factory=fake.control, receive_factory=fake.receive, sleep=lambda s: None
+        )
+    )
+    tool = (0.0, 0.0, 0.15, 0.0, 0.0, 0.0)
+    w = CalibrationWizardWidget(wizard, cell, live=False, probe=probe, stated_tcp=tool)
+    qtbot.addWidget(w)
+    w.show()
+    for _ in range(4):  # one extrinsics view: the board where the touch points are taken
+        assert w.go_to_suggestion()
+        w.analyse_now()
+        w.analyse_now()
+        w.capture()
+        if wizard.views_of(EXTRINSICS):
+            break
+    assert wizard.views_of(EXTRINSICS)
+    wizard.go_to(ROBOT, override=True)
+    rp = w.robot_page
+    assert rp.robot_label.text() == "UR at 10.0.0.7"
+    assert all(b.isHidden() for b in rp.jog_buttons.values()) and rp.to_corner_button.isHidden()
+    assert not rp.connect_button.isHidden() and not rp.freedrive_button.isHidden()
+    assert not rp.capture_button.isEnabled() and "not connected" in rp.tool_label.text()
+    rp.connect_button.click()
+    qtbot.waitUntil(lambda: rp.connect_button.text() == "Disconnect", timeout=10_000)
+    assert probe.is_connected and w._tcp_timer.isActive()
+    # the pendant left the TCP at the flange: shown, and no touch point is taken
+    assert "flange" in rp.tool_label.text() and not rp.capture_button.isEnabled()
+    w.capture_tcp()
+    assert wizard.session.touch_points == [] and "not taken" in rp.status_label.text()
+    # the probe tip's TCP set on the pendant
+    fake.tcp_offset = list(tool)
+    fake.tcp_pose = [0.412, -0.105, 0.031, 3.14, 0.0, 0.0]
+    assert w.update_tool() == "" and "150.0 mm" in rp.tool_label.text()
+    qtbot.waitUntil(lambda: rp.tcp_label.text() == "412.00, -105.00, 31.00 mm", timeout=5_000)
+    rp.freedrive_button.click()
+    assert ("freedriveMode",) in log and rp.freedrive_button.isChecked()
+    assert rp.capture_button.isEnabled()
+    w.capture_tcp()
+    (tp,) = wizard.session.touch_points
+    assert (
+        tp.p_base_m == pytest.approx((0.412, -0.105, 0.031)) and tp.view_id == wizard.views_of(EXTRINSICS)[0]
+    )
+    wizard.back()  # leaving the step ends freedrive and the polling
+    assert log.count(("endFreedriveMode",)) == 1 and not rp.freedrive_button.isChecked()
+    assert not w._tcp_timer.isActive()
+    w.close_workers()
+    assert ("disconnect",) in log and not probe.is_connected
+    w.close()
+
+
+def test_calibrate_page_connects_the_wizard_to_the_ur_of_the_robot_settings(qtbot, tmp_path):
+    from thermoteach_app.core.calibration.touch_probe import RobotTouchProbe
+    from thermoteach_app.core.cell_status import CellStatus
+    from thermoteach_app.ui.calibrate_page import CalibratePage, touch_probe
+    from thermoteach_app.ui.settings import RobotSettings, save_robot_settings
+
+    assert touch_probe() == (None, None)  # the default: the simulated UR
+    save_robot_settings(RobotSettings(backend="ur-rtde", host="192.168.1.20", tcp=(0, 0, 0.12, 0, 0, 0)))
+    probe, tcp = touch_probe()
+    assert isinstance(probe, RobotTouchProbe) and probe.robot.host == "192.168.1.20"
+    assert tcp == (0, 0, 0.12, 0, 0, 0) and not probe.is_connected  # never connected on its own
+    page = CalibratePage(CellStatus(sessions_root=tmp_path))
+    qtbot.addWidget(page)
+    w = page.start_wizard()
+    assert w.probe.description == "UR at 192.168.1.20" and w.stated_tcp == tcp
+    w.close_workers()

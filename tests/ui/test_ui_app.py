@@ -27,16 +27,17 @@ def run_app(*args, fake=True):
 
     Its settings and data folders are temporary (XDG_CONFIG_HOME, XDG_DATA_HOME): never the user's.
     """
-    home = Path(tempfile.mkdtemp(prefix="thermoteach-app-test-"))
-    env = {
-        **os.environ,
-        "QT_QPA_PLATFORM": "offscreen",
-        "XDG_CONFIG_HOME": str(home / "config"),
-        "XDG_DATA_HOME": str(home / "data"),
-    }
-    module = "tests.support.fake_app" if fake else "thermoteach_app.ui.app"
-    cmd = [sys.executable, "-m", module, *map(str, args)]
-    return subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=60)
+    with tempfile.TemporaryDirectory(prefix="thermoteach-app-test-") as tmp:
+        home = Path(tmp)
+        env = {
+            **os.environ,
+            "QT_QPA_PLATFORM": "offscreen",
+            "XDG_CONFIG_HOME": str(home / "config"),
+            "XDG_DATA_HOME": str(home / "data"),
+        }
+        module = "tests.support.fake_app" if fake else "thermoteach_app.ui.app"
+        cmd = [sys.executable, "-m", module, *map(str, args)]
+        return subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=60)
 
 
 def test_screenshot_then_quit(tmp_path):
@@ -223,16 +224,17 @@ def test_window_on_the_real_simulated_cell(qtbot, make_window, dialogs):
 def test_without_a_display_the_app_says_so_in_one_line():
     """No DISPLAY, no WAYLAND_DISPLAY, Qt's default platform: one line naming xvfb-run, exit 2."""
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "QT_QPA_PLATFORM")}
-    home = Path(tempfile.mkdtemp(prefix="thermoteach-app-test-"))
-    env |= {"XDG_CONFIG_HOME": str(home / "config"), "XDG_DATA_HOME": str(home / "data")}
-    proc = subprocess.run(
-        [sys.executable, "-m", "thermoteach_app.ui.app"],
-        cwd=REPO,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    with tempfile.TemporaryDirectory(prefix="thermoteach-app-test-") as tmp:
+        home = Path(tmp)
+        env |= {"XDG_CONFIG_HOME": str(home / "config"), "XDG_DATA_HOME": str(home / "data")}
+        proc = subprocess.run(
+            [sys.executable, "-m", "thermoteach_app.ui.app"],
+            cwd=REPO,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
     assert proc.returncode == 2
     err = proc.stderr.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("thermoteach-app: no display") and "xvfb-run" in err[0]

@@ -25,8 +25,9 @@ WIZARD_NOTE = (
 GUIDED_NOTE = (
     "The guided calibration with the copper-plastic chessboard: heating check, RGB and thermal "
     "intrinsics, extrinsics to the 3D sensor, robot registration and results. It runs on the "
-    "simulated cell (move the board with the keys or to the suggested pose). The session is saved "
-    "as you go; starting again resumes it."
+    "simulated cell (move the board with the keys or to the suggested pose). With a real UR in "
+    "Settings > Robot, the robot registration connects to it: freedrive, then Capture TCP. The "
+    "session is saved as you go; starting again resumes it."
 )
 #: Folder of the guided calibration session under the sessions root.
 CALIBRATION_SESSION = "calibration-session"
@@ -43,6 +44,24 @@ def pose_view_factory():  # noqa: ANN201 - a callable or None
     except ImportError:
         return None
     return PoseView3D
+
+
+def touch_probe():  # noqa: ANN201 - (probe or None, tcp or None)
+    """The robot registration's probe from Settings > Robot, and the tool's TCP there.
+
+    A real UR (``ur-rtde`` with an address) becomes a
+    :class:`~thermoteach_app.core.calibration.touch_probe.RobotTouchProbe`, not connected
+    until the technician presses Connect; otherwise None: the simulated cell's UR.
+    """
+    from thermoteach_app.ui.settings import load_robot_settings
+
+    robot = load_robot_settings()
+    if robot.backend != "ur-rtde" or not robot.host:
+        return None, robot.tcp
+    from thermoteach_app.core.calibration.touch_probe import RobotTouchProbe
+    from thermoteach_app.core.robot.ur_rtde_backend import URRtdeRobot
+
+    return RobotTouchProbe(URRtdeRobot(robot.host, robot.limits())), robot.tcp
 
 
 class CalibratePage(QWidget):
@@ -151,8 +170,9 @@ class CalibratePage(QWidget):
         from thermoteach_app.ui.calibration_wizard import CalibrationWizardWidget, simulated_wizard
 
         wizard, cell = simulated_wizard(self.session_folder())
+        probe, tcp = touch_probe()
         self.wizard_widget = CalibrationWizardWidget(
-            wizard, cell, self.status, pose_view_factory=pose_view_factory()
+            wizard, cell, self.status, pose_view_factory=pose_view_factory(), probe=probe, stated_tcp=tcp
         )
         self.start_button.hide()
         self.guided_layout.insertWidget(1, self.wizard_widget, 1)

@@ -5,7 +5,7 @@ import threading
 import numpy as np
 import pytest
 
-from tests.support.rtde_fake import strict_fake
+from tests.support.rtde_fake import FakeRtde
 from thermoteach_app.core.robot.base import Robot
 from thermoteach_app.core.robot.errors import (
     PathCheckError,
@@ -153,53 +153,6 @@ def test_script_sender_reports_a_refused_connection():
         URScriptSender("127.0.0.1", port, timeout_s=2).send("def a():\n  sleep(1)\nend\na()\n")
 
 
-class FakeRtde:
-    """The ur_rtde boundary: autospec instances of the real classes that record their calls.
-
-    A method name the real classes lack, or arguments no overload of the real method takes,
-    fails the test (tests/support/rtde_fake.py); scripted failures on top.
-    """
-
-    def __init__(self, log, protective_after=None, disconnect_after=None, busy_polls=2, on_poll=None):
-        self.log = log
-        self.polls = 0
-        self.protective_after = protective_after
-        self.disconnect_after = disconnect_after
-        self.busy_polls = busy_polls
-        self.on_poll = on_poll
-
-    def control(self, host):
-        import rtde_control
-
-        self.log.append(("RTDEControlInterface", host))
-        return strict_fake(rtde_control.RTDEControlInterface, self._answer)
-
-    def receive(self, host):
-        import rtde_receive
-
-        self.log.append(("RTDEReceiveInterface", host))
-        return strict_fake(rtde_receive.RTDEReceiveInterface, self._answer)
-
-    def _answer(self, name, args):
-        self.log.append((name, *args))
-        if name == "isConnected":
-            return self.disconnect_after is None or self.polls < self.disconnect_after
-        if name == "isProtectiveStopped":
-            return self.protective_after is not None and self.polls >= self.protective_after
-        if name == "isEmergencyStopped":
-            return False
-        if name == "getAsyncOperationProgress":
-            self.polls += 1
-            if self.on_poll:
-                self.on_poll(self.polls)
-            return 1 if self.polls % (self.busy_polls + 1) else -1
-        if name in ("moveJ", "moveL", "setTcp"):
-            return True
-        if name in ("getActualQ", "getActualTCPPose"):
-            return [0.0] * 6
-        return None
-
-
 def test_the_rtde_fake_refuses_what_the_real_classes_refuse():
     import rtde_control
 
@@ -321,3 +274,34 @@ def test_rtde_long_path_goes_in_parts_that_end_at_rest(good_path):
     np.testing.assert_allclose(np.vstack(parts)[:, :6], good_path.pose_vectors[1:], atol=1e-12)
     assert all(p[-1, 8] == 0.0 for p in parts)  # blend 0 where a part ends
     assert robot.state().status == "done"
+
+
+def test_rtde_freedrive_on_and_off_and_no_run_while_it_is_on(good_path):
+    log = []
+    fake = FakeRtde(log)
+    robot = URRtdeRobot("h", control_factory=fake.control, receive_factory=fake.receive, sleep=lambda s: None)
+    with pytest.raises(RobotConnectionError, match="not connected"):
+        robot.set_freedrive(True)
+    robot.connect()
+    robot.set_freedrive(True)
+    assert log[-1] == ("freedriveMode",)
+    assert robot.state().status == "freedrive"
+    with pytest.raises(RobotError, match="freedrive"):
+        robot.execute(good_path, speed_scale=1.0)
+    assert moves(log) == []
+    robot.set_freedrive(False)
+    assert log[-1] == ("endFreedriveMode",) and robot.state().status == "idle"
+    fake.tcp_offset = [0.0, 0.0, 0.15, 0.0, 0.0, 0.0]
+    np.testing.assert_array_equal(robot.tcp_offset(), [0.0, 0.0, 0.15, 0.0, 0.0, 0.0])
+
+
+def test_rtde_freedrive_refused_by_the_controller_is_an_error():
+    log = []
+    fake = FakeRtde(log)
+    answer = fake._answer
+    fake._answer = lambda name, args: False if name == "freedriveMode" else answer(name, args)
+    robot = URRtdeRobot("h", control_factory=fake.control, receive_factory=fake.receive, sleep=lambda s: None)
+    robot.connect()
+    with pytest.raises(RobotError, match="refused freedrive on"):
+        robot.set_freedrive(True)
+    assert robot.state().status == "idle"

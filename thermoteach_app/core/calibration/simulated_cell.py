@@ -151,3 +151,24 @@ class SimulatedCalibrationCell:
     def read_tcp(self) -> tuple[float, float, float]:
         """The TCP position the robot reports (base frame, m)."""
         return tuple(float(x) for x in self.tcp_base_m)  # type: ignore[return-value]
+
+    # -- the rest of the TouchProbe protocol (core.calibration.touch_probe) -------------------
+    description = "simulated UR5e, touch probe tip"
+    can_jog = True
+    can_freedrive = False
+    is_connected = True
+
+    def connect(self) -> None:
+        """The simulated UR is always connected."""
+
+    def disconnect(self) -> None:
+        """Nothing to close."""
+
+    def set_freedrive(self, on: bool) -> None:
+        from thermoteach_app.core.calibration.touch_probe import TouchProbeError
+
+        raise TouchProbeError("the simulated UR is jogged with the buttons; it has no freedrive")
+
+    def active_tcp(self) -> None:
+        """The simulated UR's TCP is the probe tip by construction: nothing to compare."""
+        return None

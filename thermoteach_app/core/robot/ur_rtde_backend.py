@@ -14,6 +14,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from thermoteach_app.core.robot.base import FIRST_RUN_SPEED_SCALE, RobotState, RunGuard
 from thermoteach_app.core.robot.checks import DEFAULT_CHECKS, CheckConfig
@@ -135,6 +136,27 @@ class URRtdeRobot:
         status = "protective_stop" if self._rx.isProtectiveStopped() else self._status
         return RobotState(0.0, q, pose, status)
 
+    def set_freedrive(self, on: bool) -> None:
+        """Freedrive on or off: the technician guides the arm by hand (touch-point registration).
+
+        Refused while a path runs and when not connected; the controller's refusal is an error.
+        """
+        if self._ctl is None:
+            raise RobotConnectionError(f"not connected to {self.host}; connect first")
+        if self._status == "moving":
+            raise RobotError(f"the robot at {self.host} is running a path: no freedrive now")
+        self._health("when switching freedrive " + ("on" if on else "off"))
+        ok = self._ctl.freedriveMode() if on else self._ctl.endFreedriveMode()
+        if not ok:
+            raise RobotError(f"the controller at {self.host} refused freedrive {'on' if on else 'off'}")
+        self._status = "freedrive" if on else "idle"
+
+    def tcp_offset(self) -> NDArray[np.float64]:
+        """(6,) the controller's active TCP offset from the flange [x, y, z, rx, ry, rz] (m, rad)."""
+        if self._ctl is None:
+            raise RobotConnectionError(f"not connected to {self.host}; connect first")
+        return np.asarray(self._ctl.getTCPOffset(), dtype=np.float64)
+
     def _health(self, during: str) -> None:
         if not self.is_connected:
             self._status = "disconnected"
@@ -211,6 +233,8 @@ class URRtdeRobot:
         """
         if self._ctl is None:
             raise RobotConnectionError(f"not connected to {self.host}; call connect() first")
+        if self._status == "freedrive":
+            raise RobotError(f"the robot at {self.host} is in freedrive: end it before a run")
         scale = self._guard.admit(path, speed_scale)
         lim = self.limits.scaled(scale)
         calls = self.plan_calls(path, lim)

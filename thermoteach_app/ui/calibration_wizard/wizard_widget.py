@@ -33,6 +33,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from thermoteach_app.core.calibration.touch_probe import tcp_problem
 from thermoteach_app.core.calibration.wizard import (
     BOARD,
     CAPTURE,
@@ -72,6 +73,8 @@ KEY_MOVES: dict[int, tuple[tuple[float, float, float], tuple[float, float, float
     Qt.Key.Key_Q: ((0, 0, 0), (0, 0, -KEY_STEP_DEG)),
     Qt.Key.Key_E: ((0, 0, 0), (0, 0, KEY_STEP_DEG)),
 }
+#: The real arm's TCP position is read this often while the robot step is shown (ms).
+TCP_POLL_MS = 200
 KEY_HELP = "Simulated board: arrows move, Page Up/Down nearer/farther, W/S A/D tilt, Q/E roll."
 
 
@@ -206,7 +209,11 @@ class CapturePage(QWidget):
 
 
 class RobotPage(QWidget):
-    """Touch points: the simulated UR is jogged onto a board corner of an extrinsics view, then "Capture TCP"."""
+    """Touch points: the tool tip onto a board corner of an extrinsics view, then "Capture TCP".
+
+    The simulated UR is jogged by buttons (or straight onto the corner); a real UR is connected
+    and guided by hand in freedrive. The TCP the controller uses is shown against the tool's.
+    """
 
     def __init__(self, wizard: CalibrationWizard, parent: QWidget | None = None) -> None:
         super().__init__(parent)
@@ -214,10 +221,15 @@ class RobotPage(QWidget):
         self.view_combo = QComboBox()
         self.corner_spin = QSpinBox()
         self.corner_spin.setRange(0, wizard.board.n_corners - 1)
-        self.tcp_label = QLabel("–")
-        self.tool_label = QLabel(
-            "touch probe tip (simulated UR5e); the TCP set on the robot must be this tool's"
+        self.robot_label = QLabel("–")
+        self.connect_button = QPushButton("Connect")
+        self.freedrive_button = QPushButton("Freedrive")
+        self.freedrive_button.setCheckable(True)
+        self.freedrive_button.setToolTip(
+            "Freedrive on: guide the arm by hand until the probe tip rests on the corner"
         )
+        self.tcp_label = QLabel("–")
+        self.tool_label = QLabel("–")
         self.tool_label.setWordWrap(True)
         self.step_spin = QDoubleSpinBox()
         self.step_spin.setRange(0.1, 50.0)
@@ -239,11 +251,18 @@ class RobotPage(QWidget):
         self.status_label = QLabel()
         self.status_label.setWordWrap(True)
         form = QFormLayout()
+        robot_row = QHBoxLayout()
+        robot_row.addWidget(self.robot_label, 1)
+        robot_row.addWidget(self.connect_button)
+        robot_row.addWidget(self.freedrive_button)
+        form.addRow("Robot", robot_row)
         form.addRow("View (board where it was)", self.view_combo)
         form.addRow("Board corner", self.corner_spin)
         form.addRow("TCP used", self.tool_label)
         form.addRow("TCP now (base frame)", self.tcp_label)
         form.addRow("Jog step", self.step_spin)
+        self.form = form
+        self.jog_layout = jog
         left = QVBoxLayout()
         left.addLayout(form)
         left.addLayout(jog)
@@ -258,7 +277,24 @@ class RobotPage(QWidget):
         lay.addLayout(left, 1)
         lay.addLayout(right, 1)
 
-    def refresh(self, tcp: tuple[float, float, float] | None) -> None:
+    def set_probe(self, description: str, can_jog: bool, can_freedrive: bool, simulated: bool) -> None:
+        """Show the controls the probe has: jog buttons, or Connect and Freedrive."""
+        self.robot_label.setText(description)
+        for b in self.jog_buttons.values():
+            b.setVisible(can_jog)
+        self.form.setRowVisible(self.step_spin, can_jog)
+        self.to_corner_button.setVisible(simulated)
+        self.connect_button.setVisible(not simulated)
+        self.freedrive_button.setVisible(can_freedrive)
+
+    def set_tool(self, text: str, problem: str) -> None:
+        """The TCP in use, or (as a warning) why it is wrong: then the capture is disabled."""
+        self.tool_label.setText(problem or text)
+        self.tool_label.setObjectName("pageWarning" if problem else "")
+        self.tool_label.style().unpolish(self.tool_label)
+        self.tool_label.style().polish(self.tool_label)
+
+    def refresh(self, tcp: tuple[float, float, float] | None, tool_ok: bool = True) -> None:
         views = self.wizard.views_of(EXTRINSICS)
         if [self.view_combo.itemText(i) for i in range(self.view_combo.count())] != views:
             self.view_combo.clear()
@@ -272,7 +308,7 @@ class RobotPage(QWidget):
             ):
                 self.table.setItem(r, c, QTableWidgetItem(text))
         self.table.resizeColumnsToContents()
-        self.capture_button.setEnabled(bool(views) and tcp is not None)
+        self.capture_button.setEnabled(bool(views) and tcp is not None and tool_ok)
 
 
 class ResultsPage(QWidget):
@@ -351,6 +387,14 @@ class CalibrationWizardWidget(QWidget):
         Builds the 3D view of the board poses and camera pyramids beside the steps
         (:class:`~thermoteach_app.ui.calibration_wizard.pose_view.PoseView3D`), or None (no
         OpenGL: Qt's offscreen platform).
+    probe:
+        Where the touch points' TCP positions come from
+        (:class:`~thermoteach_app.core.calibration.touch_probe.TouchProbe`): default the
+        simulated cell's UR; a :class:`~thermoteach_app.core.calibration.touch_probe.RobotTouchProbe`
+        for a real arm (Connect, Freedrive, its position polled while the step is shown).
+    stated_tcp:
+        (6,) the TCP of the tool on the flange (Settings > Robot), compared with the
+        controller's active TCP before a capture; None: not set.
     """
 
     def __init__(
@@ -361,10 +405,15 @@ class CalibrationWizardWidget(QWidget):
         parent: QWidget | None = None,
         live: bool = True,
         pose_view_factory: Any = None,
+        probe: Any = None,
+        stated_tcp: tuple[float, ...] | None = None,
     ) -> None:
         super().__init__(parent)
         self.wizard = wizard
         self.cell = cell
+        self.probe = probe if probe is not None else cell
+        self.stated_tcp = stated_tcp
+        self._tool_problem = ""
         self.live = live
         self.status = status
         self._live_job: TaskWorker | None = None
@@ -430,11 +479,24 @@ class CalibrationWizardWidget(QWidget):
             page.suggest_button.setEnabled(cell is not None)
             page.delete_button.clicked.connect(lambda _=False, p=page: self._delete_selected(p))
         rp = self.robot_page
+        pr = self.probe
+        simulated = pr is not None and pr is cell
+        rp.set_probe(
+            pr.description if pr is not None else "none",
+            bool(pr is not None and pr.can_jog),
+            bool(pr is not None and pr.can_freedrive),
+            simulated or pr is None,
+        )
         for (axis, sign), b in rp.jog_buttons.items():
             b.clicked.connect(lambda _=False, a=axis, s=sign: self._jog(a, s))
-            b.setEnabled(cell is not None)
-        rp.to_corner_button.setEnabled(cell is not None)
+            b.setEnabled(pr is not None and pr.can_jog)
+        rp.to_corner_button.setEnabled(simulated)
         rp.to_corner_button.clicked.connect(self.jog_onto_corner)
+        rp.connect_button.clicked.connect(self.connect_probe)
+        rp.freedrive_button.toggled.connect(self.set_freedrive)
+        self._tcp_timer = QTimer(self)
+        self._tcp_timer.setInterval(TCP_POLL_MS)
+        self._tcp_timer.timeout.connect(self._poll_tcp)
         rp.capture_button.clicked.connect(self.capture_tcp)
         rp.view_combo.currentTextChanged.connect(self._robot_view_changed)
         rp.remove_button.clicked.connect(self._remove_touch_point)
@@ -547,8 +609,121 @@ class CalibrationWizardWidget(QWidget):
             self.wizard.delete_view(item.data(Qt.ItemDataRole.UserRole))
 
     def _jog(self, axis: int, sign: int) -> None:
-        self.cell.jog(axis, sign * self.robot_page.step_spin.value() / 1000.0)
-        self.robot_page.refresh(self.cell.read_tcp())
+        try:
+            self.probe.jog(axis, sign * self.robot_page.step_spin.value() / 1000.0)
+        except Exception as exc:  # noqa: BLE001 - the robot's refusal is shown, not raised
+            self.robot_page.status_label.setText(str(exc))
+        self._refresh_robot()
+
+    # -- the touch probe (simulated UR or a real arm) ---------------------------------------------
+    def _real_probe(self) -> bool:
+        return self.probe is not None and self.probe is not self.cell
+
+    def _read_tcp(self) -> tuple[float, float, float] | None:
+        """The probe's TCP position now, or None (not connected, or its error shown)."""
+        p = self.probe
+        if p is None or not p.is_connected:
+            return None
+        try:
+            return p.read_tcp()
+        except Exception as exc:  # noqa: BLE001 - a protective stop, a lost connection: shown
+            self.robot_page.status_label.setText(str(exc))
+            return None
+
+    def _refresh_robot(self) -> None:
+        self.robot_page.refresh(self._read_tcp(), not self._tool_problem)
+
+    def _poll_tcp(self) -> None:
+        if self._closed or self.wizard.step != ROBOT or not self._real_probe() or not self.probe.is_connected:
+            self._tcp_timer.stop()
+            return
+        self._refresh_robot()
+
+    def update_tool(self) -> str:
+        """Check the controller's active TCP against the tool's; returns the problem ("" if none)."""
+        p, stated = self.probe, self.stated_tcp
+        said = (
+            "tool in Settings > Robot: " + ", ".join(f"{1000 * v:.1f}" for v in stated[:3]) + " mm"
+            if stated is not None
+            else "no tool set in Settings > Robot"
+        )
+        problem = ""
+        if p is None:
+            text = "no robot"
+        elif not self._real_probe():
+            text = "touch probe tip (simulated UR5e): the TCP set on the robot must be this tool's"
+        elif not p.is_connected:
+            text = f"not connected; {said}"
+        else:
+            try:
+                active = p.active_tcp()
+            except Exception as exc:  # noqa: BLE001 - shown; the capture stays possible
+                active, text = None, f"the controller's TCP cannot be read ({exc}); {said}"
+            else:
+                text = (
+                    "the controller does not report its TCP: check on the pendant that the probe "
+                    f"tip's TCP is active; {said}"
+                    if active is None
+                    else "active TCP on the controller: "
+                    + ", ".join(f"{1000 * v:.1f}" for v in active[:3])
+                    + f" mm; {said}"
+                )
+            problem = tcp_problem(active, stated)
+        self._tool_problem = problem
+        self.robot_page.set_tool(text, problem)
+        return problem
+
+    def connect_probe(self) -> None:
+        """Connect the real arm off the GUI thread (or disconnect it); the TCP is then polled."""
+        p, rp = self.probe, self.robot_page
+        if p is None or not self._real_probe():
+            return
+        if p.is_connected:
+            self._tcp_timer.stop()
+            self._end_freedrive()
+            p.disconnect()
+            rp.connect_button.setText("Connect")
+            rp.status_label.setText(f"disconnected from {p.description}")
+            self.update_tool()
+            self._refresh_robot()
+            return
+        rp.connect_button.setEnabled(False)
+        rp.status_label.setText(f"connecting to {p.description}\N{HORIZONTAL ELLIPSIS}")
+
+        def ok(_: Any) -> None:
+            rp.connect_button.setEnabled(True)
+            rp.connect_button.setText("Disconnect")
+            rp.status_label.setText(f"connected to {p.description}")
+            self.update_tool()
+            self._refresh_robot()
+            if self.wizard.step == ROBOT:
+                self._tcp_timer.start()
+
+        def failed(exc: BaseException) -> None:
+            rp.connect_button.setEnabled(True)
+            rp.status_label.setText(f"cannot connect: {exc}")
+
+        self._run(lambda progress, cancelled: p.connect(), ok, failed)
+
+    def set_freedrive(self, on: bool) -> None:
+        """Freedrive on or off (the button); a refusal is shown and the button set back."""
+        p, rp = self.probe, self.robot_page
+        try:
+            p.set_freedrive(on)
+            rp.status_label.setText(
+                "freedrive on: guide the probe tip onto the corner, then Capture TCP"
+                if on
+                else "freedrive off"
+            )
+        except Exception as exc:  # noqa: BLE001 - the controller's refusal is shown
+            rp.status_label.setText(str(exc))
+            rp.freedrive_button.blockSignals(True)
+            rp.freedrive_button.setChecked(not on)
+            rp.freedrive_button.blockSignals(False)
+
+    def _end_freedrive(self) -> None:
+        if self.robot_page.freedrive_button.isChecked():
+            self.robot_page.freedrive_button.setChecked(False)
 
     def _robot_view_changed(self, vid: str) -> None:
         if self.cell is not None and vid in self._sim_poses and self._sim_poses[vid] is not None:
@@ -561,7 +736,11 @@ class CalibrationWizardWidget(QWidget):
 
     def capture_tcp(self) -> None:
         rp = self.robot_page
-        tcp = self.cell.read_tcp() if self.cell is not None else None
+        if self._real_probe() and self.update_tool():
+            rp.status_label.setText(f"not taken: {self._tool_problem}")
+            self._refresh_robot()
+            return
+        tcp = self._read_tcp()
         if tcp is None:
             return
         try:
@@ -655,7 +834,7 @@ class CalibrationWizardWidget(QWidget):
         if self.wizard.step in CAPTURE:
             self.capture_pages[self.wizard.step].refresh_views()
             self._update_errors(self.wizard.step)
-        self.robot_page.refresh(self.cell.read_tcp() if self.cell is not None else None)
+        self._refresh_robot()
         self._refresh_nav()
 
     def _on_step(self, step: str) -> None:
@@ -667,8 +846,14 @@ class CalibrationWizardWidget(QWidget):
         if step in CAPTURE:
             self.capture_pages[step].refresh_views()
         if step == ROBOT:
-            self.robot_page.refresh(self.cell.read_tcp() if self.cell is not None else None)
+            self.update_tool()
+            self._refresh_robot()
             self._robot_view_changed(self.robot_page.view_combo.currentText())
+            if self._real_probe() and self.probe.is_connected:
+                self._tcp_timer.start()
+        else:
+            self._tcp_timer.stop()
+            self._end_freedrive()
         if step == RESULTS:
             self.results_page.refresh()
             if self.wizard.result is None:
@@ -696,9 +881,14 @@ class CalibrationWizardWidget(QWidget):
         """Stop the live loop and wait for every job (window closing, test teardown)."""
         self._closed = True
         self.stop_live()
+        self._tcp_timer.stop()
+        if self._real_probe():
+            self._end_freedrive()
         for job in list(self._jobs):
             job.wait()
         self._jobs.clear()
+        if self._real_probe() and self.probe.is_connected:
+            self.probe.disconnect()
         if self.pose_view is not None:
             self.pose_view.close_view()
 
