@@ -24,11 +24,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "warm and cold objects, hand sizes and poses, views, resolutions 0.25-1), train a RandLA-Net "
         "from scratch on them and write its weights with a metadata record (FILE and FILE.json). "
         "Training and validation scenes are split by seed. The shipped model was trained with the "
-        "defaults (docs/benchmarks.md gives the command and its time).",
+        "defaults (docs/results.md gives the command and its time: 27 minutes on 2 cores).",
     )
     p.add_argument("--out", required=True, metavar="FILE", help="weights file to write (.pt)")
     p.add_argument(
-        "--epochs", type=int, default=12, metavar="N", help="passes over the training data (default 12)"
+        "--epochs", type=int, default=40, metavar="N", help="passes over the training data (default 40)"
     )
     p.add_argument(
         "--features",
@@ -36,7 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         default="xyzrgbt",
         help="input features (default xyzrgbt)",
     )
-    p.add_argument("--scenes", type=int, default=48, metavar="N", help="training scenes (default 48)")
+    p.add_argument("--scenes", type=int, default=96, metavar="N", help="training scenes (default 96)")
     p.add_argument("--val-scenes", type=int, default=8, metavar="N", help="validation scenes (default 8)")
     p.add_argument(
         "--frames-per-scene", type=int, default=3, metavar="N", help="frames per scene (default 3)"
@@ -44,11 +44,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument(
         "--max-minutes",
         type=float,
-        default=20.0,
+        default=22.0,
         metavar="M",
-        help="stop training after the epoch that passes M minutes (default 20; rendering not counted)",
+        help="stop training after the epoch that passes M minutes (default 22; rendering not counted)",
     )
-    p.add_argument("--threads", type=int, default=1, metavar="N", help="torch CPU threads (default 1)")
+    p.add_argument("--threads", type=int, default=2, metavar="N", help="torch CPU threads (default 2)")
     p.add_argument("--seed", type=int, default=0, help="seed of the initial weights and the crops")
     p.add_argument("--cache", metavar="NPZ", default=None, help="read/write the rendered point sets here")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")

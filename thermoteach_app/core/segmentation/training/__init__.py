@@ -44,7 +44,7 @@ def train_segmenter(
     out: str | Path,
     *,
     features: str = "xyzrgbt",
-    scenes: int = 48,
+    scenes: int = 96,
     val_scenes: int = 8,
     frames_per_scene: int = 3,
     net_config: RandLANetConfig | None = None,
