@@ -165,8 +165,18 @@ class LiveEstimate:
         cloud, labels, stages = fuse_and_label(frame, truth, self.rig, self.segmentation, self._segmenter)
         t2 = time.perf_counter()
         obj, temp, hand, pix = split_cloud(cloud, labels)
-        surface = cloud.xyz[labels == int(Label.OBJECT)]
-        new = self._estimator.step(frame.index, frame.time_s, obj, temp, hand, pix, surface_points=surface)
+        surface_mask = labels == int(Label.OBJECT)
+        surface = cloud.xyz[surface_mask]
+        new = self._estimator.step(
+            frame.index,
+            frame.time_s,
+            obj,
+            temp,
+            hand,
+            pix,
+            surface_points=surface,
+            surface_pixels=cloud.pixel_index[surface_mask],
+        )
         stages["estimator"] = time.perf_counter() - t2
         with self._lock:
             self._points += new

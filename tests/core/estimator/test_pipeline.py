@@ -464,3 +464,61 @@ def test_contact_is_the_inverse_variance_mean_of_anchor_and_heat_across_the_trac
         )
     with pytest.raises(ValueError, match="both 0"):
         EstimatorConfig(anchor_sigma_m=0.0, heat_sigma_m=0.0)
+
+
+def _pixels(points: np.ndarray) -> np.ndarray:
+    """Depth-pixel index of sensor-frame points: a pinhole (f = 600 px) on a 2000 x 2000 grid."""
+    u = np.round(600.0 * points[:, 0] / points[:, 2]).astype(np.int64) + 1000
+    v = np.round(600.0 * points[:, 1] / points[:, 2]).astype(np.int64) + 1000
+    return v * 2000 + u
+
+
+def _touch_where_the_heat_is_not_seen(patch_in_front_m: float):
+    """A fingertip touching at (0, 0), the spot outside the thermal camera's view for the whole
+    stream (no thermally valid object point within 30 mm), then the hand gone for 4 s.
+
+    The fingertip stands on a 40 mm square of surface points ``patch_in_front_m`` in front of
+    the plane (0: the plane itself; 0.1: a part of the hand labelled object, as a classical
+    segmentation can), which hides the plane behind it in that frame."""
+    plane = plane_points(0.06, 0.0007, jitter_m=0.0001, seed=1)
+    warm_seen = np.hypot(plane[:, 0], plane[:, 1]) > 0.03
+    frames = []
+    z = Z0 - patch_in_front_m
+    patch = plane_points(0.02, 0.0007, z=z)
+    finger = capsule_finger_points((0.0, 0.0), spacing_m=0.001) - np.array([0.0, 0.0, patch_in_front_m])
+    cover = (np.abs(plane[:, 0]) <= 0.02 * Z0 / z) & (np.abs(plane[:, 1]) <= 0.02 * Z0 / z)
+    surface = np.r_[plane[~cover], patch] if patch_in_front_m > 0 else plane
+    surface = visible(surface, (0.0, 0.0)) if patch_in_front_m == 0 else surface
+    thermal = plane[warm_seen & ~cover]
+    frames.append((0, 0.0, thermal, np.full(len(thermal), 22.0), finger, surface))
+    for i in range(1, 41):
+        thermal = plane[warm_seen]
+        frames.append((i, i / 10.0, thermal, np.full(len(thermal), 22.0), np.empty((0, 3)), plane))
+    return frames
+
+
+@pytest.mark.parametrize("in_front_m, points", [(0.0, 1), (0.1, 0)])
+def test_a_fallback_anchor_on_points_in_front_of_the_surface_is_dropped(in_front_m, points):
+    """The heat never sees the spot, so the fingertip's anchor is the fallback point; but when the
+    surface the fingertip stood on is seen 100 mm farther once the hand has gone (same depth
+    pixels), it was not the surface: no point, and the count says so."""
+    est = ContactEstimator(EstimatorConfig(method="divergence"))
+    pts = []
+    for i, t, obj, temp, hand, surface in _touch_where_the_heat_is_not_seen(in_front_m):
+        pts += est.step(
+            i, t, obj, temp, hand, _pixels(obj), surface_points=surface, surface_pixels=_pixels(surface)
+        )
+    pts += est.finish()
+    assert est.stats.frames_with_touch == 1
+    assert len(pts) == points
+    assert est.stats.fallbacks_in_front == 1 - points
+    if points:
+        (p,) = pts
+        assert p.source == "anchor" and np.allclose(p.position, [0.0, 0.0, Z0], atol=5e-4)
+    # without the pixels of the surface points the test cannot be made: the anchor is kept
+    blind = ContactEstimator(EstimatorConfig(method="divergence"))
+    kept = []
+    for i, t, obj, temp, hand, surface in _touch_where_the_heat_is_not_seen(in_front_m):
+        kept += blind.step(i, t, obj, temp, hand, _pixels(obj), surface_points=surface)
+    kept += blind.finish()
+    assert len(kept) == 1 and blind.stats.fallbacks_in_front == 0

@@ -111,6 +111,13 @@ class EstimatorConfig:
         (``source="anchor"``, half the confidence) instead of none. Default True: seen from
         above with the hand trailing over the trace, the hand hides it until the finger lifts;
         the fitted fingertip still says where it touched (0.3-0.7 mm on simulated strokes).
+    fallback_behind_m:
+        A fallback anchor is dropped when the 3D sensor, once the hand has gone, sees the
+        surface farther than the points the fingertip stood on by more than this, at the same
+        depth pixels: those points were part of the hand labelled object, not the work's
+        surface, and the "touch" was in the air (a held-out-like recording, zigzag seen at 20
+        degrees: a point 126 mm in front of the plate as the hand came down). Default 5 mm,
+        three times the depth noise allowance ``surface_tolerance_m``; 0 disables the test.
     hidden_max_s, hidden_min_strength, hidden_reach_m,
     hidden_end_fraction:
         With ``fingertip`` anchors and a heat method: after a touch, frames in which the
@@ -308,6 +315,7 @@ class EstimatorConfig:
     region_max_age_s: float = 3.0
     region_retry_s: float = 0.1
     anchor_fallback: bool = True
+    fallback_behind_m: float = 0.005
     hidden_max_s: float = 1.0
     hidden_min_strength: float = 0.5
     hidden_reach_m: float = 0.003
@@ -402,6 +410,7 @@ class EstimatorConfig:
             "lateral_slab_m",
             "hand_margin_m",
             "surface_tolerance_m",
+            "fallback_behind_m",
             "heat_max_offset_m",
             "anchor_sigma_m",
             "analysis_spacing_m",

@@ -45,6 +45,10 @@ class FrameState:
 
     surface: Any = None
     surface_fitted: bool = False
+    #: the surface points within two finger radii of the anchor and their depth pixels (None:
+    #: not kept), for the test of a fallback anchor (``fallback_behind_m``)
+    under_points: NDArray[np.float64] | None = None
+    under_pixels: NDArray[np.int64] | None = None
 
     def reference_surface(self) -> Any:
         """A robust quadratic fitted to ``sphere_points`` (None when too few), fitted once."""

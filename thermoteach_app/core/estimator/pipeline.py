@@ -63,6 +63,7 @@ from thermoteach_app.core.estimator.regions import (
     surface_normal,
 )
 from thermoteach_app.core.estimator.surface_gate import (
+    PixelDepths,
     depth_test,
     off_surface,
 )
@@ -140,6 +141,9 @@ class EstimatorStats:
         Touch frames without a pair (the finger never moved far enough in time: it rested).
     anchor_fallbacks:
         Expired or unpaired frames given their fingertip anchor as the contact point.
+    fallbacks_in_front:
+        Expired or unpaired frames whose fingertip stood on points in front of the work's
+        surface (``fallback_behind_m``): no contact point.
     frames_hidden:
         Frames after a touch in which the fingertip was hidden from the 3D sensor and
         followed by prediction (``hidden_max_s``).
@@ -164,6 +168,7 @@ class EstimatorStats:
     regions_expired: int = 0
     regions_unpaired: int = 0
     anchor_fallbacks: int = 0
+    fallbacks_in_front: int = 0
     frames_hidden: int = 0
     hidden_confirmed: int = 0
     hidden_uncertain: int = 0
@@ -293,6 +298,8 @@ class ContactEstimator:
         self._pending: list[_Pending] = []
         self._last_time: float | None = None
         self._last_anchor: Anchor | None = None
+        #: the latest frame's object points and their depth pixels (fallback anchors' test)
+        self._latest: tuple[NDArray[np.float64], NDArray[np.int64]] | None = None
         #: (frame index, time s, anchor position) of the recent anchors: the direction of travel
         self._track: list[tuple[int, float, NDArray[np.float64]]] = []
         self._smoother = None
@@ -327,6 +334,7 @@ class ContactEstimator:
         object_pixels: NDArray[np.integer] | None = None,
         *,
         surface_points: NDArray[np.floating] | None = None,
+        surface_pixels: NDArray[np.integer] | None = None,
     ) -> list[ContactPoint]:
         """Process one frame; returns the contact points decided by it (oldest first).
 
@@ -355,6 +363,10 @@ class ContactEstimator:
             thermal camera does not see (default: ``object_points``). The fingertip's surface
             fit needs the surface, not its temperature: where the stroke leaves the thermal
             camera's narrower field of view the touch is still found.
+        surface_pixels:
+            Optional (K,) depth-pixel index of each of ``surface_points`` (default:
+            ``object_pixels`` when ``surface_points`` is not given). Without them a fallback
+            anchor is not tested against the surface seen later (``fallback_behind_m``).
         """
         obj = np.asarray(object_points, dtype=np.float64).reshape(-1, 3)
         temp = np.asarray(object_temperature_c, dtype=np.float64).reshape(-1)
@@ -372,10 +384,20 @@ class ContactEstimator:
             raise ValueError(f"frame {frame_index}: time {time_s} s does not follow {self._last_time} s")
         self._last_time = float(time_s)
         with numba_threads(self.config.numba_threads):
-            geometry = (
-                obj if surface_points is None else np.asarray(surface_points, dtype=np.float64).reshape(-1, 3)
-            )
-            out = self._step(frame_index, float(time_s), obj, temp, hand, pix, geometry)
+            if surface_points is None:
+                geometry, geometry_pix = obj, pix
+            else:
+                geometry = np.asarray(surface_points, dtype=np.float64).reshape(-1, 3)
+                geometry_pix = (
+                    None if surface_pixels is None else np.asarray(surface_pixels, dtype=np.int64).reshape(-1)
+                )
+                if geometry_pix is not None and geometry_pix.shape[0] != geometry.shape[0]:
+                    raise ValueError(
+                        f"surface_pixels has {geometry_pix.shape[0]} entries for {geometry.shape[0]} surface points"
+                    )
+            if geometry_pix is not None:
+                self._latest = (geometry, geometry_pix)
+            out = self._step(frame_index, float(time_s), obj, temp, hand, pix, geometry, geometry_pix)
         self.stats.points += len(out)
         return out
 
@@ -402,6 +424,7 @@ class ContactEstimator:
         hand: NDArray[np.float64],
         pix: NDArray[np.int64] | None,
         geometry: NDArray[np.float64] | None = None,
+        geometry_pix: NDArray[np.int64] | None = None,
     ) -> list[ContactPoint]:
         cfg = self.config
         out: list[ContactPoint] = []
@@ -469,15 +492,19 @@ class ContactEstimator:
                     out.append(cp)
         if anchor is not None:
             idx = sphere_indices(obj, anchor.position, cfg.neighbourhood_radius_m)
-            self._history.append(
-                FrameState(
-                    frame_index,
-                    float(time_s),
-                    anchor,
-                    obj[idx],
-                    sphere_pixels=None if pix is None else pix[idx],
-                )
+            state = FrameState(
+                frame_index,
+                float(time_s),
+                anchor,
+                obj[idx],
+                sphere_pixels=None if pix is None else pix[idx],
             )
+            if geometry is not None and geometry_pix is not None and cfg.fallback_behind_m > 0:
+                r = anchor.finger_radius_m
+                reach = 2.0 * (r if np.isfinite(r) else 0.008)
+                under = np.flatnonzero(np.sum((geometry - anchor.position) ** 2, axis=1) <= reach**2)
+                state.under_points, state.under_pixels = geometry[under], geometry_pix[under]
+            self._history.append(state)
         return out
 
     def _ridge_strength(
@@ -533,7 +560,11 @@ class ContactEstimator:
         return excess(a) >= cfg.hidden_end_fraction * float(np.nanmax(behind))
 
     def _give_up(self, h: FrameState, decided_at: int) -> list[ContactPoint]:
-        """A frame whose region was never decided: counted, and its anchor when ``anchor_fallback``."""
+        """A frame whose region was never decided: counted, and its anchor when ``anchor_fallback``.
+
+        The anchor is not given when the surface it stood on proves to have been in front of
+        the work (:meth:`_stood_in_front`, tested on the latest frame's object points).
+        """
         cfg = self.config
         if h.tries:
             self.stats.regions_expired += 1
@@ -541,6 +572,9 @@ class ContactEstimator:
             self.stats.regions_unpaired += 1
         if h.predicted or not (cfg.anchor_fallback and cfg.anchor_method == "fingertip"):
             # a predicted anchor is not a measurement: without the heat's word, no point
+            return []
+        if self._stood_in_front(h):
+            self.stats.fallbacks_in_front += 1
             return []
         n = h.anchor.normal
         if n is None:
@@ -551,6 +585,33 @@ class ContactEstimator:
         conf = 0.5 * self._touch_confidence(h.anchor)
         self.stats.anchor_fallbacks += 1
         return [ContactPoint(h.index, h.time_s, h.anchor.position.copy(), n, conf, decided_at, "anchor")]
+
+    def _stood_in_front(self, h: FrameState) -> bool:
+        """Whether frame ``h``'s fingertip stood on points in front of the work's surface.
+
+        The surface points under the fingertip then (within two finger radii of the anchor,
+        kept with the frame: ``under_points``) are compared, pixel by pixel, with the surface
+        points the latest frame sees at the same depth pixels: the sensor and the work are
+        static, so if most of those pixels now see the surface more than ``fallback_behind_m``
+        farther, the points were not the surface (a part of the hand labelled object). Pixels
+        not seen as object now (still covered) are not tested; fewer than 5 tested: False
+        (nothing shows it).
+        """
+        cfg = self.config
+        now = self._latest
+        if cfg.fallback_behind_m <= 0 or now is None or h.under_pixels is None or len(h.under_pixels) < 5:
+            return False
+        ref = PixelDepths.of(*now)
+        if len(ref.pixels) == 0:
+            return False
+        px = h.under_pixels
+        k = np.clip(np.searchsorted(ref.pixels, px), 0, len(ref.pixels) - 1)
+        seen = ref.pixels[k] == px
+        if np.count_nonzero(seen) < 5:
+            return False
+        then = np.linalg.norm(h.under_points[seen], axis=1)
+        behind = ref.ranges_m[k[seen]] > then + cfg.fallback_behind_m
+        return bool(np.mean(behind) > 0.5)
 
     def _find_anchor(self, obj: NDArray[np.float64], hand: NDArray[np.float64]) -> Anchor | None:
         """The anchor of the frame (``anchor_method``), searched near the last one first."""

@@ -153,8 +153,18 @@ def estimate_contact_path(
             raise ValueError(f"frame {frame.index} has no ground-truth labels: use segmentation 'classical'")
         labels = segment(cloud, segmentation, truth_pixel_labels=pixel_labels, segmenter=segmenter)
         obj, temp, hand, pix = split_cloud(cloud, labels)
-        surface = cloud.xyz[labels == int(Label.OBJECT)]  # with or without a temperature
-        points += estimator.step(frame.index, frame.time_s, obj, temp, hand, pix, surface_points=surface)
+        surface_mask = labels == int(Label.OBJECT)
+        surface = cloud.xyz[surface_mask]  # with or without a temperature
+        points += estimator.step(
+            frame.index,
+            frame.time_s,
+            obj,
+            temp,
+            hand,
+            pix,
+            surface_points=surface,
+            surface_pixels=cloud.pixel_index[surface_mask],
+        )
         if trace is not None and len(points) >= _TRACE_UNTIL_POINTS:
             trace = None  # the fingertip works: no fallback needed (70 ms a frame at full resolution)
         if trace is not None:
