@@ -282,3 +282,43 @@ def test_calibrate_page_connects_the_wizard_to_the_ur_of_the_robot_settings(qtbo
     w = page.start_wizard()
     assert w.probe.description == "UR at 192.168.1.20" and w.stated_tcp == tcp
     w.close_workers()
+
+
+def test_loading_intrinsics_lets_the_technician_skip_their_steps(qtbot, tmp_path):
+    from PySide6.QtWidgets import QMessageBox
+
+    from thermoteach_app.core.calibration.calibration_file import CalibrationRecord, write_calibration
+    from thermoteach_app.ui.calibration_wizard import CalibrationWizardWidget, simulated_wizard
+
+    wizard, cell = simulated_wizard(tmp_path / "s", scale=0.3, seed=5, cfg=CFG)
+    w = CalibrationWizardWidget(wizard, cell, live=False)
+    qtbot.addWidget(w)
+    w.show()
+    assert w.board_page.loaded_label.text() == "calibrated in their steps"
+    # a file of another cell: a dialog names it and the problem, nothing changes
+    other = cell.rig.rgb_camera
+    from thermoteach_app.core.geometry import CameraModel
+
+    wrong = CameraModel(
+        other.width * 2, other.height * 2, other.fx, other.fy, other.cx, other.cy, tuple(other.dist), "rgb"
+    )
+    bad = write_calibration(tmp_path / "other.yaml", CalibrationRecord(cameras={"rgb": wrong}))
+    assert not w.load_intrinsics(bad)
+    box = w.findChild(QMessageBox, "loadIntrinsicsError")
+    assert box is not None and "other.yaml" in box.text() and "this cell's is" in box.text()
+    box.close()
+    assert wizard.loaded == {}
+    good = write_calibration(
+        tmp_path / "earlier.yaml",
+        CalibrationRecord(cameras={"rgb": cell.rig.rgb_camera, "thermal": cell.rig.thermal_camera}),
+    )
+    assert w.load_intrinsics(good)
+    assert "rgb, thermal loaded from" in w.board_page.loaded_label.text()
+    wizard.go_to(RGB_STEP, override=True)  # past the heating check (no live frames here)
+    assert w.next_button.isEnabled() and w.blocker_label.text() == ""
+    assert "Next skips this step" in w.capture_pages[RGB_STEP].loaded_label.text()
+    w.next_button.click()
+    assert wizard.step == THERMAL_STEP and w.next_button.isEnabled()
+    w.next_button.click()
+    assert wizard.step == EXTRINSICS and not w.next_button.isEnabled()  # the poses still to take
+    w.close_workers()

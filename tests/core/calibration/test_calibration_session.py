@@ -65,3 +65,55 @@ def test_bad_files_name_the_problem(tmp_path):
         load_rig(partial)
     with pytest.raises(InputFileError, match=".yaml"):
         write_calibration(tmp_path / "cal.txt", CalibrationRecord())
+
+
+def _pose_error(got, want):
+    """Translation (mm) and rotation (degrees) between two transforms."""
+    from scipy.spatial.transform import Rotation
+
+    d = got.inverse() @ want
+    return 1000 * float(np.linalg.norm(d.translation)), float(
+        np.degrees(Rotation.from_matrix(d.rotation).magnitude())
+    )
+
+
+def test_loaded_intrinsics_are_kept_and_a_few_views_place_the_cameras(computed_session):
+    """Intrinsics loaded from an earlier calibration (here the true ones) with six views: the
+    cameras keep them exactly, and the extrinsics come within 1 mm and 0.1 degrees of the truth,
+    where six views alone leave the intrinsics (and so the poses) loose."""
+    session, _, rig = computed_session
+    few = session.copy()
+    for vid in list(few.views)[6:]:
+        few.delete_view(vid)
+    fixed = {"rgb": rig.rgb_camera, "thermal": rig.thermal_camera}
+    res = few.compute(fixed=fixed)
+    assert set(res.intrinsics) == set()  # nothing calibrated for the loaded cameras
+    for name in ("rgb", "thermal"):
+        cam = res.camera(name)
+        np.testing.assert_array_equal(cam.K, fixed[name].K)
+        np.testing.assert_array_equal(cam.dist, fixed[name].dist)
+        mm, deg = _pose_error(res.refined[name].T_ref_cam, getattr(rig, f"T_sensor_{name}"))
+        assert mm < 1.0 and deg < 0.1, (name, mm, deg)
+    rec = few.record(res)
+    assert (
+        "rms_px_intrinsics_rgb" not in rec.quality
+        and rec.cameras["rgb"].K.tolist() == fixed["rgb"].K.tolist()
+    )
+    # the same six views calibrating their own intrinsics: the model moves away from the truth
+    own = few.compute()
+    assert not np.allclose(own.camera("thermal").K, rig.thermal_camera.K, rtol=1e-4)
+
+
+def test_loaded_intrinsics_of_another_image_size_are_refused(computed_session):
+    from thermoteach_app.core.calibration import CalibrationError
+    from thermoteach_app.core.geometry import CameraModel
+
+    session, _, rig = computed_session
+    c = rig.thermal_camera
+    small = CameraModel(
+        c.width // 2, c.height // 2, c.fx / 2, c.fy / 2, c.cx / 2, c.cy / 2, tuple(c.dist), c.name
+    )
+    with pytest.raises(
+        CalibrationError, match=r"thermal intrinsics are for 160x128 images, the views are 320x256"
+    ):
+        session.copy().compute(fixed={"thermal": small})

@@ -165,6 +165,7 @@ def refine_pair(
     T_ref_cam: Transform,  # noqa: N803
     fix_k3: bool = False,
     corners_cam_only: Mapping[str, NDArray[np.float64]] | None = None,
+    fix_intrinsics: bool = False,
 ) -> RefinedPair:
     """Bundle adjustment of ``camera``'s intrinsics, ``T_ref_cam`` and the board poses; ``camera_ref`` fixed.
 
@@ -177,7 +178,9 @@ def refine_pair(
     (320 x 256 thermal, 20 to 30 views, 0.05 px corners), which stereo calibration with fixed
     intrinsics turns into 0.1 to 0.25 degrees of rotation and 1 to 2 mm of translation. Views
     seen by both cameras tie each board pose to the fixed reference camera (the 3D sensor's
-    factory model), which pins those intrinsics down. ``fix_k3`` keeps k3 at its start value.
+    factory model), which pins those intrinsics down. ``fix_k3`` keeps k3 at its start value;
+    ``fix_intrinsics`` keeps all of ``camera``'s intrinsics (loaded from an earlier calibration,
+    with only a few views here: the extrinsics and the board poses are refined alone).
     """
     ids = [v for v in corners_ref if v in corners_cam]
     if len(ids) < 3:
@@ -230,15 +233,26 @@ def refine_pair(
             parts.append((_project_many(obj, po[:, :3], po[:, 3:], k, d) - obs_only).ravel())
         return np.concatenate(parts)
 
-    sol = least_squares(resid, x0, method="lm", x_scale="jac")
-    k, d, rc, tc, pv = unpack(sol.x)
+    if fix_intrinsics:
+        head = x0[:9]
+        sol = least_squares(lambda xf: resid(np.r_[head, xf]), x0[9:], method="lm", x_scale="jac")
+        x_sol = np.r_[head, sol.x]
+    else:
+        x_sol = least_squares(resid, x0, method="lm", x_scale="jac").x
+    k, d, rc, tc, pv = unpack(x_sol)
     if fix_k3:
         d = np.r_[d[:4], camera.dist_array[4]]
-    r = resid(sol.x)
+    r = resid(x_sol)
     n_ref = nv * obj.shape[0] * 2
     rms_ref = float(np.sqrt(np.mean(r[:n_ref].reshape(-1, 2) ** 2) * 2))
     rms_cam = float(np.sqrt(np.mean(r[n_ref : 2 * n_ref].reshape(-1, 2) ** 2) * 2))
-    cam = CameraModel(camera.width, camera.height, k[0, 0], k[1, 1], k[0, 2], k[1, 2], tuple(d), camera.name)
+    cam = (
+        camera
+        if fix_intrinsics
+        else CameraModel(
+            camera.width, camera.height, k[0, 0], k[1, 1], k[0, 2], k[1, 2], tuple(d), camera.name
+        )
+    )
     t_cam_ref = Transform.from_rotvec(rc, tc, camera_ref.name, camera.name)
     boards = {
         v: Transform.from_rotvec(p[:3], p[3:], "board", camera_ref.name)

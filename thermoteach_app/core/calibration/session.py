@@ -187,27 +187,48 @@ class CalibrationSession:
                     failures.setdefault(vid, {})[name] = det.reason
         return corners, failures, sizes
 
-    def compute(self) -> SessionResult:
-        """Detect, calibrate intrinsics, extrinsics (stereo, then joint refinement) and the robot base."""
+    def compute(self, fixed: dict[str, CameraModel] | None = None) -> SessionResult:
+        """Detect, calibrate intrinsics, extrinsics (stereo, then joint refinement) and the robot base.
+
+        Parameters
+        ----------
+        fixed:
+            Camera name (``"rgb"``, ``"thermal"``) -> intrinsics loaded from an earlier
+            calibration, used as they are: that camera's intrinsics are not calibrated (its
+            views only place it relative to the 3D sensor; ``SessionResult.intrinsics`` has no
+            entry for it). Its image size must be the views'.
+        """
         corners, failures, sizes = self._corners()
         res = SessionResult(failures=failures)
+        fixed = dict(fixed or {})
         for name in (RGB, THERMAL):
             if not corners[name]:
                 continue
-            intr = calibrate_intrinsics(corners[name], self.board, sizes[name], name, self.intrinsics_cfg)
-            res.intrinsics[name] = intr
-            kept = {v: c for v, c in corners[name].items() if v not in intr.rejected}
-            ext = calibrate_extrinsics(corners[SENSOR], kept, self.board, self.depth_camera, intr.camera)
+            cam = fixed.get(name)
+            if cam is not None:
+                if (cam.width, cam.height) != tuple(sizes[name]):
+                    raise CalibrationError(
+                        f"the loaded {name} intrinsics are for {cam.width}x{cam.height} images, the "
+                        f"views are {sizes[name][0]}x{sizes[name][1]}"
+                    )
+                kept = dict(corners[name])
+            else:
+                intr = calibrate_intrinsics(corners[name], self.board, sizes[name], name, self.intrinsics_cfg)
+                res.intrinsics[name] = intr
+                cam = intr.camera
+                kept = {v: c for v, c in corners[name].items() if v not in intr.rejected}
+            ext = calibrate_extrinsics(corners[SENSOR], kept, self.board, self.depth_camera, cam)
             res.extrinsics[name] = ext
             res.refined[name] = refine_pair(
                 corners[SENSOR],
                 kept,
                 self.board,
                 self.depth_camera,
-                intr.camera,
+                cam,
                 ext.T_ref_cam,
                 self.intrinsics_cfg.fix_k3,
                 {v: c for v, c in kept.items() if v not in corners[SENSOR]},
+                fix_intrinsics=name in fixed,
             )
         if RGB in res.refined and THERMAL in res.refined:
             res.rgb_thermal_rms_px = self._rgb_thermal_rms(corners, res)
@@ -263,7 +284,8 @@ class CalibrationSession:
             rec.quality[f"rms_px_sensor_{name}"] = res.extrinsics[name].rms_px
             rec.quality[f"consistency_mm_sensor_{name}"] = res.extrinsics[name].consistency_mm
             rec.quality[f"consistency_deg_sensor_{name}"] = res.extrinsics[name].consistency_deg
-            rec.quality[f"rms_px_intrinsics_{name}"] = res.intrinsics[name].rms_px
+            if name in res.intrinsics:  # not for intrinsics loaded from an earlier calibration
+                rec.quality[f"rms_px_intrinsics_{name}"] = res.intrinsics[name].rms_px
         if SENSOR in rec.cameras and RGB in res.refined:
             rec.camera_rms_px[SENSOR] = res.refined[RGB].rms_ref_px
         if np.isfinite(res.rgb_thermal_rms_px):

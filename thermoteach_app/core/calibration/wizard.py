@@ -189,6 +189,10 @@ class CalibrationWizard:
         self.result: SessionResult | None = None
         self.result_error = ""
         self.saved_to: Path | None = None
+        #: intrinsics loaded from an earlier calibration ("rgb", "thermal"), and the file
+        self.loaded: dict[str, CameraModel] = {}
+        self.loaded_rms_px: dict[str, float] = {}
+        self.loaded_from: Path | None = None
         self._corner_cache: dict[int, dict[str, float]] = {}
         self._models = self._new_models()
 
@@ -223,7 +227,14 @@ class CalibrationWizard:
         for f in self.folder.glob("*.npz"):  # views deleted since the last save
             if f.stem not in self.session.views:
                 f.unlink()
-        doc = {"step": self.step, "view_steps": self.view_steps, "saved_to": str(self.saved_to or "")}
+        doc = {
+            "step": self.step,
+            "view_steps": self.view_steps,
+            "saved_to": str(self.saved_to or ""),
+            "loaded_from": str(self.loaded_from or ""),
+            "loaded": {k: c.to_dict() for k, c in self.loaded.items()},
+            "loaded_rms_px": self.loaded_rms_px,
+        }
         (self.folder / WIZARD_FILE).write_text(json.dumps(doc, indent=1))
 
     @classmethod
@@ -249,7 +260,65 @@ class CalibrationWizard:
                     w._models[step].add(vid, c)
             w.step = doc.get("step", BOARD) if doc.get("step") in STEPS else BOARD
             w.saved_to = Path(doc["saved_to"]) if doc.get("saved_to") else None
+            w.loaded = {k: CameraModel.from_dict(d) for k, d in doc.get("loaded", {}).items()}
+            w.loaded_rms_px = {k: float(v) for k, v in doc.get("loaded_rms_px", {}).items()}
+            w.loaded_from = Path(doc["loaded_from"]) if doc.get("loaded_from") else None
         return w
+
+    def load_intrinsics(self, path: str | Path) -> list[str]:
+        """Take the RGB and thermal intrinsics of an earlier calibration file; their steps may be skipped.
+
+        A step without views then uses the loaded camera as it is (only its pose relative to
+        the 3D sensor is calibrated); views taken in the step calibrate the intrinsics afresh.
+        Returns the cameras loaded.
+
+        Raises
+        ------
+        InputFileError
+            The file cannot be read (:func:`read_calibration`), holds neither camera, or a
+            camera's image size is not this cell's (the message names the file and both sizes).
+        """
+        from thermoteach_app.core.calibration.calibration_file import read_calibration
+        from thermoteach_app.errors import InputFileError
+
+        rec = read_calibration(path)
+        got = {}
+        for name in (RGB, THERMAL):
+            cam = rec.cameras.get(name)
+            if cam is None:
+                continue
+            want = self.nominal[name]
+            if (cam.width, cam.height) != (want.width, want.height):
+                raise InputFileError(
+                    path,
+                    f"its {name} camera is {cam.width}x{cam.height}, this cell's is {want.width}x{want.height}",
+                )
+            got[name] = cam
+        if not got:
+            raise InputFileError(path, "holds no rgb or thermal camera intrinsics")
+        self.loaded = got
+        self.loaded_rms_px = {k: float(v) for k, v in rec.camera_rms_px.items() if k in got}
+        self.loaded_from = Path(path)
+        self.result = None
+        self.save()
+        self.views_changed.emit()
+        return sorted(got)
+
+    def fixed_cameras(self) -> dict[str, CameraModel]:
+        """The loaded intrinsics of every camera whose step has no views (for :meth:`CalibrationSession.compute`)."""
+        steps = {RGB: RGB_STEP, THERMAL: THERMAL_STEP}
+        return {name: cam for name, cam in self.loaded.items() if not self.views_of(steps[name])}
+
+    def loaded_note(self, step: str) -> str:
+        """What the step uses instead of its views ("" when nothing is loaded for it)."""
+        name = {RGB_STEP: RGB, THERMAL_STEP: THERMAL}.get(step)
+        if name is None or name not in self.loaded:
+            return ""
+        rms = self.loaded_rms_px.get(name)
+        fig = f", RMS {rms:.3f} px" if rms is not None else ""
+        if self.views_of(step):
+            return f"{name} intrinsics loaded from {self.loaded_from}{fig}; the views taken here replace them"
+        return f"{name} intrinsics loaded from {self.loaded_from}{fig}: Next skips this step"
 
     # -- live frames ------------------------------------------------------------------------
     def analyse(self, frame: LiveFrame, step: str | None = None) -> LiveAssessment:
@@ -417,6 +486,9 @@ class CalibrationWizard:
                 )
             return ""
         if step in CAPTURE:
+            if step in (RGB_STEP, THERMAL_STEP) and not self.views_of(step):
+                if {RGB_STEP: RGB, THERMAL_STEP: THERMAL}[step] in self.loaded:
+                    return ""  # its loaded intrinsics stand in
             st = self.coverage(step)
             return "" if st.complete else "coverage not reached: " + "; ".join(st.missing)
         if step == ROBOT:

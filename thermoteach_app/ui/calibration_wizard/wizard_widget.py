@@ -96,15 +96,35 @@ class BoardPage(QWidget):
         self.contrast_label = QLabel("waiting for the thermal camera")
         self.contrast_label.setObjectName("heatingCheck")
         self.thermal_view = ImageView()
+        self.load_button = QPushButton("Load intrinsics\N{HORIZONTAL ELLIPSIS}")
+        self.load_button.setToolTip(
+            "Take the RGB and thermal intrinsics of an earlier calibration file: their steps can be skipped"
+        )
+        self.loaded_label = QLabel()
+        self.loaded_label.setWordWrap(True)
+        loaded = QHBoxLayout()
+        loaded.addWidget(self.loaded_label, 1)
+        loaded.addWidget(self.load_button)
         form = QFormLayout()
         form.addRow("Board", self.size_label)
         form.addRow("Squares", self.square_label)
         form.addRow("Heating check", self.contrast_label)
+        form.addRow("Intrinsics", loaded)
         lay = QVBoxLayout(self)
         lay.addLayout(form)
         lay.addWidget(self.thermal_view, 1)
+        self.refresh_loaded()
+
+    def refresh_loaded(self) -> None:
+        w = self.wizard
+        self.loaded_label.setText(
+            f"{', '.join(sorted(w.loaded))} loaded from {w.loaded_from}"
+            if w.loaded
+            else "calibrated in their steps"
+        )
 
     def refresh(self) -> None:
+        self.refresh_loaded()
         a = self.wizard.live
         if a is None or a.frame.thermal_c is None:
             return
@@ -134,6 +154,9 @@ class CapturePage(QWidget):
         self.hint_label = QLabel()
         self.hint_label.setObjectName("hint")
         self.hint_label.setWordWrap(True)
+        self.loaded_label = QLabel()
+        self.loaded_label.setObjectName("pageNote")
+        self.loaded_label.setWordWrap(True)
         self.verdict_label = QLabel()
         self.verdict_label.setWordWrap(True)
         self.capture_button = QPushButton("Capture")
@@ -150,6 +173,7 @@ class CapturePage(QWidget):
         left = QVBoxLayout()
         left.addLayout(images, 1)
         left.addWidget(self.hint_label)
+        left.addWidget(self.loaded_label)
         left.addWidget(self.verdict_label)
         buttons = QHBoxLayout()
         for w in (self.capture_button, self.auto_check, self.suggest_button):
@@ -189,6 +213,9 @@ class CapturePage(QWidget):
         self.map.set_state(st, (cam.width, cam.height))
         self.bars.set_state(st)
         self.hint_label.setText(f"Next: {st.hint}" if not st.complete else "Coverage reached: Next is open")
+        note = self.wizard.loaded_note(self.step)
+        self.loaded_label.setText(note)
+        self.loaded_label.setVisible(bool(note))
         current = (
             self.view_list.currentItem().data(Qt.ItemDataRole.UserRole)
             if self.view_list.currentItem()
@@ -501,6 +528,7 @@ class CalibrationWizardWidget(QWidget):
         rp.view_combo.currentTextChanged.connect(self._robot_view_changed)
         rp.remove_button.clicked.connect(self._remove_touch_point)
         self.results_page.compute_button.clicked.connect(self.compute)
+        self.board_page.load_button.clicked.connect(self.choose_intrinsics_file)
         self.results_page.save_button.clicked.connect(self.save_calibration)
         bind(self, wizard.live_changed, self._on_live)
         bind(self, wizard.views_changed, self._on_views)
@@ -762,8 +790,40 @@ class CalibrationWizardWidget(QWidget):
         """Calibrate on a copy of the session, off the GUI thread."""
         self.results_page.state_label.setText("computing ...")
         self.results_page.compute_button.setEnabled(False)
-        session = self.wizard.session.copy()
-        self._run(lambda p, c: session.compute(), self._computed, self._compute_failed)
+        session, fixed = self.wizard.session.copy(), self.wizard.fixed_cameras()
+        self._run(lambda p, c: session.compute(fixed=fixed), self._computed, self._compute_failed)
+
+    def choose_intrinsics_file(self) -> None:
+        """Ask for a calibration file and load its intrinsics (a dialog says why when it cannot)."""
+        from PySide6.QtWidgets import QFileDialog
+
+        path, _ = QFileDialog.getOpenFileName(
+            self,
+            "Load intrinsics from a calibration file",
+            str(self.wizard.folder),
+            "Calibration (*.yaml *.yml)",
+        )
+        if path:
+            self.load_intrinsics(path)
+
+    def load_intrinsics(self, path: str | Path) -> bool:
+        """Load the intrinsics of ``path``; an unreadable or mismatched file is a dialog, nothing changes."""
+        from thermoteach_app.errors import ThermoTeachError
+
+        try:
+            names = self.wizard.load_intrinsics(path)
+        except (ThermoTeachError, OSError, ValueError) as exc:
+            from PySide6.QtWidgets import QMessageBox
+
+            box = QMessageBox(QMessageBox.Icon.Warning, "Intrinsics not loaded", str(exc), parent=self)
+            box.setObjectName("loadIntrinsicsError")
+            box.open()
+            self._error_box = box
+            return False
+        self.board_page.refresh_loaded()
+        self.blocker_label.setText(f"{', '.join(names)} intrinsics loaded: their steps can be skipped")
+        self._refresh_nav()
+        return True
 
     def _computed(self, result: Any) -> None:
         self.results_page.compute_button.setEnabled(True)
