@@ -59,6 +59,7 @@ def run_stroke(seed: int, args: argparse.Namespace) -> dict:
     frames = []
     segmenter = ClassicalSegmenter()
     last_cloud = None
+    touching = []
     while (frame := cell.read()) is not None:
         truth = cell.truth()
         cloud = fuse_frame(frame, cell.rig)
@@ -66,6 +67,7 @@ def run_stroke(seed: int, args: argparse.Namespace) -> dict:
         frames.append((frame.index, frame.time_s, *split_cloud(cloud, labels)))
         if truth.contact_point_sensor is not None:
             last_cloud = frames[-1]
+            touching.append(frame.index)
     t_render = time.perf_counter() - t0
     stroke = cell.stroke_truth()
     out: dict = {"seed": seed, "frames": len(frames), "render_fuse_segment_s": t_render, "methods": {}}
@@ -83,9 +85,13 @@ def run_stroke(seed: int, args: argparse.Namespace) -> dict:
         thin = thin_contact_path(path, args.points)
         e = evaluate_points(thin.positions_sensor_m, stroke.polyline_sensor)
         e_all = evaluate_points(path.positions_sensor_m, stroke.polyline_sensor)
+        got = [int(i) for i in path.frame_indices]
         out["methods"][method] = {
             **e.to_dict(),
             "all_points": e_all.to_dict(),
+            # frames from the true touch-down / lift-off to the first / last contact point
+            "touch_down_error_frames": (min(got) - touching[0]) if got and touching else None,
+            "lift_off_error_frames": (max(got) - touching[-1]) if got and touching else None,
             "estimator_ms_per_frame": 1e3 * dt / len(frames),
         }
         paths[method] = thin.positions_sensor_m
@@ -106,6 +112,8 @@ def summarize(results: list[dict]) -> dict:
         sd = np.array([r["methods"][method]["step_length_std_mm"] for r in results], dtype=float)
         mx = np.array([r["methods"][method]["max_deviation_mm"] for r in results], dtype=float)
         n = np.array([r["methods"][method]["n_points"] for r in results], dtype=float)
+        down = [r["methods"][method]["touch_down_error_frames"] for r in results]
+        up = [r["methods"][method]["lift_off_error_frames"] for r in results]
         summary[method] = {
             "mean_deviation_mm": float(np.nanmean(md)),
             "mean_deviation_mm_std_over_strokes": float(np.nanstd(md)),
@@ -113,6 +121,11 @@ def summarize(results: list[dict]) -> dict:
             "step_length_std_mm_std_over_strokes": float(np.nanstd(sd)),
             "max_deviation_mm": float(np.nanmax(mx)),
             "points_per_stroke": float(n.mean()),
+            # strokes whose first / last contact point is in the true touch-down / lift-off frame
+            "touch_down_right_frame": float(np.mean([d == 0 for d in down])),
+            "lift_off_right_frame": float(np.mean([u == 0 for u in up])),
+            "touch_down_error_frames": down,
+            "lift_off_error_frames": up,
         }
     return summary
 
@@ -216,7 +229,7 @@ def main() -> None:
     ap.add_argument("--rgb-scale", type=float, default=0.25)
     ap.add_argument("--speed", type=float, default=0.03, help="finger speed m/s")
     ap.add_argument("--pressure-variation", type=float, default=0.3)
-    ap.add_argument("--segmentation", choices=("truth", "classical"), default="truth")
+    ap.add_argument("--segmentation", choices=("truth", "classical", "network"), default="truth")
     ap.add_argument(
         "--stroke",
         default="line",
@@ -258,13 +271,15 @@ def main() -> None:
         f"segmentation {args.segmentation}, depth scale {args.depth_scale}"
     )
     print(
-        f"{'method':16s} {'mean dev (mm)':>14s} {'step std (mm)':>14s} {'max dev (mm)':>13s}   paper (mean dev / step std)"
+        f"{'method':16s} {'mean dev (mm)':>14s} {'step std (mm)':>14s} {'max dev (mm)':>13s} "
+        f"{'down ok':>8s} {'lift ok':>8s}   paper (mean dev / step std)"
     )
     for m in METHODS:
         s = summary[m]
         paper = f"{PAPER[m][0]:.3f} / {PAPER[m][1]:.3f}" if m in PAPER else "-"
         print(
-            f"{m:16s} {s['mean_deviation_mm']:14.3f} {s['step_length_std_mm']:14.3f} {s['max_deviation_mm']:13.3f}   {paper}"
+            f"{m:16s} {s['mean_deviation_mm']:14.3f} {s['step_length_std_mm']:14.3f} {s['max_deviation_mm']:13.3f} "
+            f"{s['touch_down_right_frame']:8.0%} {s['lift_off_right_frame']:8.0%}   {paper}"
         )
     print(f"total {time.perf_counter() - t0:.0f} s")
     if args.plots is not None:
