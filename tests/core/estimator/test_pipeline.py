@@ -522,3 +522,25 @@ def test_a_fallback_anchor_on_points_in_front_of_the_surface_is_dropped(in_front
         kept += blind.step(i, t, obj, temp, hand, _pixels(obj), surface_points=surface)
     kept += blind.finish()
     assert len(kept) == 1 and blind.stats.fallbacks_in_front == 0
+
+
+def test_the_anchor_sigma_follows_the_view_of_the_surface():
+    """sigma = grazing + (along - grazing) cos^2(theta): 1.0 mm seen along the normal, 0.06 mm grazing,
+    0.40 mm at the simulated cell's 53 degrees (the sign of the normal does not matter)."""
+    from thermoteach_app.core.estimator.pipeline import view_anchor_sigma_m
+
+    a = np.array([0.02, -0.01, 0.9])
+    ray = a / np.linalg.norm(a)
+    side = np.cross(ray, [1.0, 0.0, 0.0])
+    side /= np.linalg.norm(side)
+    for deg, want in (
+        (0.0, 1.0e-3),
+        (53.0, 0.06e-3 + 0.94e-3 * np.cos(np.radians(53.0)) ** 2),
+        (90.0, 0.06e-3),
+    ):
+        n = np.cos(np.radians(deg)) * -ray + np.sin(np.radians(deg)) * side
+        assert view_anchor_sigma_m(a, n, 1.0e-3, 0.06e-3) == pytest.approx(want, abs=1e-9)
+        assert view_anchor_sigma_m(a, -n, 1.0e-3, 0.06e-3) == pytest.approx(want, abs=1e-9)
+    n53 = np.cos(np.radians(53.0)) * -ray + np.sin(np.radians(53.0)) * side
+    assert 1e3 * view_anchor_sigma_m(a, n53, 1e-3, 6e-5) == pytest.approx(0.400, abs=1e-3)
+    assert view_anchor_sigma_m(a, None, 1.0e-3, 0.06e-3) == 1.0e-3

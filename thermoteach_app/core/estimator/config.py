@@ -234,23 +234,31 @@ class EstimatorConfig:
         the likelihood's noise win where the prior is nil: at a stroke's first touch, whose trace
         is a few hundredths of a kelvin warm, an ambient point 14 mm away won. Default 4 mm, the
         footprint radius; 0 disables the bound.
-    anchor_sigma_m, heat_sigma_m:
+    anchor_sigma_m, anchor_sigma_grazing_m, heat_sigma_m:
         With ``fingertip`` anchors and ``heat_refines="lateral"``: the standard uncertainties of
         the two measurements of the contact across the track, the anchor's (the fitted
         fingertip's foot, measured in the frame) and the heat trace's (the offset of the
         posterior point or the ridge's vertex from the anchor). The contact point is their
         inverse-variance weighted mean: the anchor moved by the heat's offset times
-        ``anchor_sigma_m**2 / (anchor_sigma_m**2 + heat_sigma_m**2)``. A predicted anchor (the
-        hand hides the finger) is not a measurement and takes the heat's whole offset, as a
-        ``ring`` anchor does. Defaults 0.4 mm and, for ``heat_sigma_m=None``, 1.0 mm for one
-        frame's posterior (weight 0.14) and 0.5 mm for ``spatiotemporal``'s ridge vertex over
-        the cooling window (weight 0.39): on the simulated stroke corpus the fingertip's foot
-        lay 0.3-0.4 mm (mean) from the true stroke and divergence's lateral point 0.7-0.9 mm,
-        with 2-3 mm outliers on curves, where the track's chord direction is least sure; the
-        corpus's kept points were best at those two values (median mean deviation 0.325 mm
-        for divergence, 0.344 mm with 0.5; spatiotemporal 0.290 mm with 0.5, 0.330 with 1.0). The simulated fingertip is a rigid or slightly flattened
-        capsule, the model the fit assumes; a real finger's pad deforms, and on a real cell the
-        anchor's sigma should be measured (``bench/bench_stroke_corpus.py --set``) and raised.
+        ``sigma_a**2 / (sigma_a**2 + heat_sigma_m**2)``. A predicted anchor (the hand hides the
+        finger) is not a measurement and takes the heat's whole offset, as a ``ring`` anchor
+        does. The anchor's sigma depends on the view: ``sigma_a = anchor_sigma_grazing_m +
+        (anchor_sigma_m - anchor_sigma_grazing_m) cos^2(theta)``, theta between the 3D sensor's
+        line of sight to the anchor and the surface normal. Seen along the normal the finger
+        hides its own contact (the anchor is the foot of a tip fitted from above); at a slant
+        the tip's underside and the surface beside it show. Defaults 1.0 mm along the normal,
+        0.06 mm grazing (0.40 mm at the simulated cell's 53 degrees, the value tuned on its
+        stroke corpus before), and for ``heat_sigma_m=None`` 1.0 mm for one frame's posterior
+        and 0.5 mm for ``spatiotemporal``'s ridge vertex over the cooling window. Measured frame
+        by frame on held-out-like recordings (the 3D sensor 1 m away, 0-30 degrees from the
+        normal, 20 fps, a rigid fingertip; docs/results.md): the anchor's lateral error (mean
+        0.39-0.64 mm, partly a steady 0.2-0.3 mm offset) is as large as divergence's
+        (0.28-0.71 mm) and larger than spatiotemporal's (0.09-0.37 mm), and the two hardly
+        correlate (-0.17 to 0.24): the error is least with heat weights 0.5-0.7 and 0.7-1.0
+        there, 0.14 and 0.39 on the 53-degree cell. The capsule fit's formal covariance
+        (0.1-0.2 mm) does not track the anchor's error (correlation 0.06-0.30) and is not used.
+        A real finger's pad deforms; on a real cell both sigmas should be measured
+        (``bench/bench_stroke_corpus.py --set``).
         ``heat_sigma_m=0``: the heat's offset whole (the estimator before this fusion);
         ``anchor_sigma_m=0``: the anchor alone.
     travel_chord_m:
@@ -340,7 +348,8 @@ class EstimatorConfig:
     refine_radius_m: float = 0.004
     heat_refines: str = "lateral"
     heat_max_offset_m: float = 0.004
-    anchor_sigma_m: float = 0.0004
+    anchor_sigma_m: float = 0.001
+    anchor_sigma_grazing_m: float = 0.00006
     heat_sigma_m: float | None = None
     travel_chord_m: float = 0.003
     lateral_slab_m: float = 0.006
@@ -413,6 +422,7 @@ class EstimatorConfig:
             "fallback_behind_m",
             "heat_max_offset_m",
             "anchor_sigma_m",
+            "anchor_sigma_grazing_m",
             "analysis_spacing_m",
             "pair_min_distance_m",
             "prior_weight",

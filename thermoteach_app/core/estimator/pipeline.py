@@ -283,6 +283,35 @@ def ridge_vertex(
     return float(v)
 
 
+def view_anchor_sigma_m(
+    anchor_sensor_m: NDArray[np.float64],
+    normal: NDArray[np.float64] | None,
+    sigma_along_normal_m: float,
+    sigma_grazing_m: float,
+) -> float:
+    """The fingertip anchor's lateral sigma (metres) for the 3D sensor's view of it.
+
+    ``sigma_grazing_m + (sigma_along_normal_m - sigma_grazing_m) cos^2(theta)``, theta between
+    the line of sight from the sensor (the origin of the sensor frame) to the anchor and the
+    surface normal there: seen along the normal the finger hides its own contact and the anchor
+    is the foot of a tip fitted from above; at a slant the tip's underside and the surface beside
+    it are in view. Without a normal: ``sigma_along_normal_m``.
+
+    >>> round(1e3 * view_anchor_sigma_m(np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, -1.0]), 1e-3, 6e-5), 3)
+    1.0
+    >>> n53 = np.array([0.0, np.sin(np.radians(53.0)), -np.cos(np.radians(53.0))])
+    >>> round(1e3 * view_anchor_sigma_m(np.array([0.0, 0.0, 1.0]), n53, 1e-3, 6e-5), 2)
+    0.4
+    """
+    a = np.asarray(anchor_sensor_m, dtype=np.float64)
+    dist = float(np.linalg.norm(a))
+    if normal is None or dist == 0:
+        return float(sigma_along_normal_m)
+    n = np.asarray(normal, dtype=np.float64)
+    c2 = float(np.dot(n, a) / (np.linalg.norm(n) * dist)) ** 2
+    return float(sigma_grazing_m) + (float(sigma_along_normal_m) - float(sigma_grazing_m)) * c2
+
+
 class ContactEstimator:
     """Frame-by-frame contact estimation for one stream (one instance per stroke or recording).
 
@@ -962,8 +991,19 @@ class ContactEstimator:
         cfg = self.config
         if prev.predicted or cfg.anchor_method != "fingertip":
             return 1.0
-        va, vh = cfg.anchor_sigma_m**2, cfg.effective_heat_sigma_m**2
+        va, vh = self._anchor_sigma_m(prev) ** 2, cfg.effective_heat_sigma_m**2
+        if va + vh == 0:
+            return 0.0
         return va / (va + vh)
+
+    def _anchor_sigma_m(self, prev: FrameState) -> float:
+        """The anchor's lateral sigma for the view of frame ``prev`` (:func:`view_anchor_sigma_m`)."""
+        cfg = self.config
+        if cfg.anchor_sigma_m == 0:
+            return 0.0  # the anchor alone
+        return view_anchor_sigma_m(
+            prev.anchor.position, prev.anchor.normal, cfg.anchor_sigma_m, cfg.anchor_sigma_grazing_m
+        )
 
     def _sample_pending(
         self,
