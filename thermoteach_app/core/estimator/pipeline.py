@@ -529,8 +529,10 @@ class ContactEstimator:
                 sphere_pixels=None if pix is None else pix[idx],
             )
             if geometry is not None and geometry_pix is not None and cfg.fallback_behind_m > 0:
+                # the surface the tip stood on: within three finger radii of the anchor (a
+                # quarter-resolution cloud holds few points within two)
                 r = anchor.finger_radius_m
-                reach = 2.0 * (r if np.isfinite(r) else 0.008)
+                reach = 3.0 * (r if np.isfinite(r) else 0.008)
                 under = np.flatnonzero(np.sum((geometry - anchor.position) ** 2, axis=1) <= reach**2)
                 state.under_points, state.under_pixels = geometry[under], geometry_pix[under]
             self._history.append(state)
@@ -618,13 +620,15 @@ class ContactEstimator:
     def _stood_in_front(self, h: FrameState) -> bool:
         """Whether frame ``h``'s fingertip stood on points in front of the work's surface.
 
-        The surface points under the fingertip then (within two finger radii of the anchor,
+        The surface points under the fingertip then (within three finger radii of the anchor,
         kept with the frame: ``under_points``) are compared, pixel by pixel, with the surface
         points the latest frame sees at the same depth pixels: the sensor and the work are
-        static, so if most of those pixels now see the surface more than ``fallback_behind_m``
-        farther, the points were not the surface (a part of the hand labelled object). Pixels
-        not seen as object now (still covered) are not tested; fewer than 5 tested: False
-        (nothing shows it).
+        static, so a pixel that now sees the surface more than ``fallback_behind_m`` farther saw
+        something in front of it then (a part of the hand labelled object). The tip stood in
+        front when more than half of the tested pixels within two finger radii, or more than a
+        quarter of the 12 nearest to the anchor, saw through so (on a true touch none do).
+        Pixels not seen as object now (still covered) are not tested; fewer than 5 tested:
+        False (nothing shows it).
         """
         cfg = self.config
         now = self._latest
@@ -633,14 +637,20 @@ class ContactEstimator:
         ref = PixelDepths.of(*now)
         if len(ref.pixels) == 0:
             return False
-        px = h.under_pixels
-        k = np.clip(np.searchsorted(ref.pixels, px), 0, len(ref.pixels) - 1)
-        seen = ref.pixels[k] == px
-        if np.count_nonzero(seen) < 5:
-            return False
-        then = np.linalg.norm(h.under_points[seen], axis=1)
-        behind = ref.ranges_m[k[seen]] > then + cfg.fallback_behind_m
-        return bool(np.mean(behind) > 0.5)
+        r = h.anchor.finger_radius_m
+        r = r if np.isfinite(r) else 0.008
+        d2 = np.sum((h.under_points - h.anchor.position) ** 2, axis=1)
+        nearest = np.argsort(d2)[:12]
+        for pick, share in ((np.flatnonzero(d2 <= (2.0 * r) ** 2), 0.5), (nearest, 0.25)):
+            px = h.under_pixels[pick]
+            k = np.clip(np.searchsorted(ref.pixels, px), 0, len(ref.pixels) - 1)
+            seen = ref.pixels[k] == px
+            if np.count_nonzero(seen) < 5:
+                continue
+            then = np.linalg.norm(h.under_points[pick][seen], axis=1)
+            if np.mean(ref.ranges_m[k[seen]] > then + cfg.fallback_behind_m) > share:
+                return True
+        return False
 
     def _find_anchor(self, obj: NDArray[np.float64], hand: NDArray[np.float64]) -> Anchor | None:
         """The anchor of the frame (``anchor_method``), searched near the last one first."""
