@@ -286,20 +286,24 @@ def edit_screens(window, shot, pause, wait, session) -> int:
     window.set_robot_settings(
         window.robot_settings.__class__(tcp=(0.0, 0.0, 0.12, 0.0, 0.0, 0.0), contact_speed_mm_s=40.0)
     )
-    dialog = window.open_export_dialog()
-    if dialog is not None:
+
+    def export_shot(refused_name: str = "app-export.png") -> bool:
+        """The export dialog for the path as it is, shot (``refused_name`` while it refuses)."""
+        dialog = window.open_export_dialog()
+        if dialog is None:
+            return False
         dialog.name_edit.setText("glue pass 1")
-        shot(dialog, "app-export-refused.png" if not dialog.save_button.isEnabled() else "app-export.png")
+        shot(dialog, "app-export.png" if dialog.save_button.isEnabled() else refused_name)
         dialog.reject()
+        return True
+
+    if export_shot("app-export-refused.png"):
         if edit is not None and lifted:
             # the lift undone (Ctrl+Z: the held key was one step), the path passes again
             page.undo_stack.undo()
             pause(0.3)
             if edit.report.ok:
-                dialog = window.open_export_dialog()
-                dialog.name_edit.setText("glue pass 1")
-                shot(dialog, "app-export.png")
-                dialog.reject()
+                export_shot()
         elif edit is not None and not edit.report.ok:
             # the technician splits each failing turn in two: a waypoint inserted before each
             # failing one (halfway, its orientation slerped) halves the turn between them
@@ -309,10 +313,7 @@ def edit_screens(window, shot, pause, wait, session) -> int:
                     page.run_tool("insert")
             pause(0.3)
             if edit.report.ok:
-                dialog = window.open_export_dialog()
-                dialog.name_edit.setText("glue pass 1")
-                shot(dialog, "app-export.png")
-                dialog.reject()
+                export_shot()
             else:
                 print(f"screenshots: after the inserts the path still fails: {edit.report.summary()}")
     window.tabs.setCurrentWidget(window.run_page)

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 from psygnal import Signal
 
-from thermoteach_app.core.frames import Frame, FrameTruth, FusedCloud, Label, Rig
+from thermoteach_app.core.frames import Frame, FrameTruth, FusedCloud, Rig
 
 if TYPE_CHECKING:
     from thermoteach_app.core.estimator.config import EstimatorConfig
@@ -159,24 +159,12 @@ class LiveEstimate:
             self.wakeup.clear()
         if item is None:
             return None
-        from thermoteach_app.core.estimator.source import split_cloud
+        from thermoteach_app.core.estimator.source import step_labelled
 
         frame, truth = item
         cloud, labels, stages = fuse_and_label(frame, truth, self.rig, self.segmentation, self._segmenter)
         t2 = time.perf_counter()
-        obj, temp, hand, pix = split_cloud(cloud, labels)
-        surface_mask = labels == int(Label.OBJECT)
-        surface = cloud.xyz[surface_mask]
-        new = self._estimator.step(
-            frame.index,
-            frame.time_s,
-            obj,
-            temp,
-            hand,
-            pix,
-            surface_points=surface,
-            surface_pixels=cloud.pixel_index[surface_mask],
-        )
+        new = step_labelled(self._estimator, frame, cloud, labels)
         stages["estimator"] = time.perf_counter() - t2
         with self._lock:
             self._points += new

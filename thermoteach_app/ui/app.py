@@ -160,28 +160,16 @@ def make_cell_status(args: argparse.Namespace):  # noqa: ANN201 - CellStatus, im
 
 def make_view_factory():  # noqa: ANN201 - a callable or None
     """The Edit step's 3D view, or None where it cannot run (no OpenGL: the offscreen platform)."""
-    from PySide6.QtGui import QGuiApplication
+    from thermoteach_app.ui.gl_views import opengl_view
 
-    if QGuiApplication.platformName() in ("offscreen", "minimal"):
-        return None
-    try:
-        from thermoteach_app.ui.path_view import PathView3D
-    except ImportError:
-        return None
-    return PathView3D
+    return opengl_view("thermoteach_app.ui.path_view", "PathView3D")
 
 
 def make_cloud_view_factory():  # noqa: ANN201 - a callable or None
     """The Teach step's live 3D view, or None where it cannot run (no OpenGL: the offscreen platform)."""
-    from PySide6.QtGui import QGuiApplication
+    from thermoteach_app.ui.gl_views import opengl_view
 
-    if QGuiApplication.platformName() in ("offscreen", "minimal"):
-        return None
-    try:
-        from thermoteach_app.ui.cloud_view import LiveCloudView
-    except ImportError:
-        return None
-    return LiveCloudView
+    return opengl_view("thermoteach_app.ui.cloud_view", "LiveCloudView")
 
 
 def display_problem(environ: Mapping[str, str], platform: str) -> str | None:

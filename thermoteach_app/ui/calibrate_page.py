@@ -35,15 +35,9 @@ CALIBRATION_SESSION = "calibration-session"
 
 def pose_view_factory():  # noqa: ANN201 - a callable or None
     """The wizard's 3D view of the board poses, or None where it cannot run (no OpenGL: offscreen Qt)."""
-    from PySide6.QtGui import QGuiApplication
+    from thermoteach_app.ui.gl_views import opengl_view
 
-    if QGuiApplication.platformName() in ("offscreen", "minimal"):
-        return None
-    try:
-        from thermoteach_app.ui.calibration_wizard.pose_view import PoseView3D
-    except ImportError:
-        return None
-    return PoseView3D
+    return opengl_view("thermoteach_app.ui.calibration_wizard.pose_view", "PoseView3D")
 
 
 def touch_probe():  # noqa: ANN201 - (probe or None, tcp or None)

@@ -55,6 +55,8 @@ TITLES = {
 }
 #: Capture steps and the camera whose coverage guides each.
 CAPTURE = {RGB_STEP: RGB, THERMAL_STEP: THERMAL, EXTRINSICS: THERMAL}
+#: The step that calibrates each camera's intrinsics.
+INTRINSICS_STEP = {RGB: RGB_STEP, THERMAL: THERMAL_STEP}
 WIZARD_FILE = "wizard.json"
 
 
@@ -306,13 +308,12 @@ class CalibrationWizard:
 
     def fixed_cameras(self) -> dict[str, CameraModel]:
         """The loaded intrinsics of every camera whose step has no views (for :meth:`CalibrationSession.compute`)."""
-        steps = {RGB: RGB_STEP, THERMAL: THERMAL_STEP}
-        return {name: cam for name, cam in self.loaded.items() if not self.views_of(steps[name])}
+        return {name: cam for name, cam in self.loaded.items() if not self.views_of(INTRINSICS_STEP[name])}
 
     def loaded_note(self, step: str) -> str:
         """What the step uses instead of its views ("" when nothing is loaded for it)."""
-        name = {RGB_STEP: RGB, THERMAL_STEP: THERMAL}.get(step)
-        if name is None or name not in self.loaded:
+        name = CAPTURE.get(step)
+        if step == EXTRINSICS or name not in self.loaded:
             return ""
         rms = self.loaded_rms_px.get(name)
         fig = f", RMS {rms:.3f} px" if rms is not None else ""
@@ -486,9 +487,8 @@ class CalibrationWizard:
                 )
             return ""
         if step in CAPTURE:
-            if step in (RGB_STEP, THERMAL_STEP) and not self.views_of(step):
-                if {RGB_STEP: RGB, THERMAL_STEP: THERMAL}[step] in self.loaded:
-                    return ""  # its loaded intrinsics stand in
+            if step != EXTRINSICS and CAPTURE[step] in self.loaded and not self.views_of(step):
+                return ""  # its loaded intrinsics stand in
             st = self.coverage(step)
             return "" if st.complete else "coverage not reached: " + "; ".join(st.missing)
         if step == ROBOT:

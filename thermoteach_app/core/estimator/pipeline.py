@@ -43,7 +43,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from thermoteach_app.core.estimator._select import nearest_distances
+from thermoteach_app.core.estimator._select import box_indices, nearest_distances
 from thermoteach_app.core.estimator._threads import numba_threads
 from thermoteach_app.core.estimator.anchors import Anchor, find_anchor
 from thermoteach_app.core.estimator.candidates import (
@@ -329,6 +329,7 @@ class ContactEstimator:
         self._last_anchor: Anchor | None = None
         #: the latest frame's object points and their depth pixels (fallback anchors' test)
         self._latest: tuple[NDArray[np.float64], NDArray[np.int64]] | None = None
+        self._latest_depths: PixelDepths | None = None  # of ``_latest``, made on first use
         #: (frame index, time s, anchor position) of the recent anchors: the direction of travel
         self._track: list[tuple[int, float, NDArray[np.float64]]] = []
         self._smoother = None
@@ -425,7 +426,7 @@ class ContactEstimator:
                         f"surface_pixels has {geometry_pix.shape[0]} entries for {geometry.shape[0]} surface points"
                     )
             if geometry_pix is not None:
-                self._latest = (geometry, geometry_pix)
+                self._latest, self._latest_depths = (geometry, geometry_pix), None
             out = self._step(frame_index, float(time_s), obj, temp, hand, pix, geometry, geometry_pix)
         self.stats.points += len(out)
         return out
@@ -533,7 +534,9 @@ class ContactEstimator:
                 # quarter-resolution cloud holds few points within two)
                 r = anchor.finger_radius_m
                 reach = 3.0 * (r if np.isfinite(r) else 0.008)
-                under = np.flatnonzero(np.sum((geometry - anchor.position) ** 2, axis=1) <= reach**2)
+                box = box_indices(geometry, anchor.position - reach, anchor.position + reach)
+                near = np.sum((geometry[box] - anchor.position) ** 2, axis=1) <= reach**2
+                under = box[near]
                 state.under_points, state.under_pixels = geometry[under], geometry_pix[under]
             self._history.append(state)
         return out
@@ -634,7 +637,9 @@ class ContactEstimator:
         now = self._latest
         if cfg.fallback_behind_m <= 0 or now is None or h.under_pixels is None or len(h.under_pixels) < 5:
             return False
-        ref = PixelDepths.of(*now)
+        if self._latest_depths is None:  # once per frame, however many regions give up in it
+            self._latest_depths = PixelDepths.of(*now)
+        ref = self._latest_depths
         if len(ref.pixels) == 0:
             return False
         r = h.anchor.finger_radius_m
@@ -765,8 +770,6 @@ class ContactEstimator:
         if hand is not None and len(hand) and cfg.hand_margin_m > 0 and len(region):
             # points next to the hand read its warmth through the thermal camera's blur (and
             # its edge's parallax): they would pull the ridge toward the hand by a millimetre
-            from thermoteach_app.core.estimator._select import box_indices
-
             reach = cfg.neighbourhood_radius_m + cfg.hand_margin_m
             a = prev.anchor.position
             near_hand = hand[box_indices(hand, a - reach, a + reach)]

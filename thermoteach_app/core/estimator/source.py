@@ -67,6 +67,33 @@ def split_cloud(
     )
 
 
+def step_labelled(
+    estimator: ContactEstimator,
+    frame: Frame,
+    cloud: FusedCloud,
+    labels: np.ndarray,
+    split: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> list[ContactPoint]:
+    """Feed one labelled frame to ``estimator``; returns the points it decided.
+
+    The object points with a temperature and the hand (``split``: :func:`split_cloud` of the
+    frame, made here when None), and every object point with its depth pixel as the
+    fingertip's surface.
+    """
+    obj, temp, hand, pix = split if split is not None else split_cloud(cloud, labels)
+    surface = labels == int(Label.OBJECT)  # with or without a temperature
+    return estimator.step(
+        frame.index,
+        frame.time_s,
+        obj,
+        temp,
+        hand,
+        pix,
+        surface_points=cloud.xyz[surface],
+        surface_pixels=cloud.pixel_index[surface],
+    )
+
+
 def contact_path_from_points(
     points: list[ContactPoint],
     processed: list[int],
@@ -152,19 +179,9 @@ def estimate_contact_path(
         if segmentation == "truth" and pixel_labels is None:
             raise ValueError(f"frame {frame.index} has no ground-truth labels: use segmentation 'classical'")
         labels = segment(cloud, segmentation, truth_pixel_labels=pixel_labels, segmenter=segmenter)
-        obj, temp, hand, pix = split_cloud(cloud, labels)
-        surface_mask = labels == int(Label.OBJECT)
-        surface = cloud.xyz[surface_mask]  # with or without a temperature
-        points += estimator.step(
-            frame.index,
-            frame.time_s,
-            obj,
-            temp,
-            hand,
-            pix,
-            surface_points=surface,
-            surface_pixels=cloud.pixel_index[surface_mask],
-        )
+        split = split_cloud(cloud, labels)
+        obj, temp, _, pix = split
+        points += step_labelled(estimator, frame, cloud, labels, split)
         if trace is not None and len(points) >= _TRACE_UNTIL_POINTS:
             trace = None  # the fingertip works: no fallback needed (70 ms a frame at full resolution)
         if trace is not None:
