@@ -168,3 +168,19 @@ def test_segment_dispatches_to_the_network():
     assert len(segment(cloud.subset(np.zeros(3000, bool)), "network", model=model)) == 0
     with pytest.raises(ValueError, match="features"):
         SegmentationModel(RandLANet(TINY), "xyz")
+
+
+def test_training_frames_include_a_touch_down():
+    """One training frame of every scene lies within 0.1 s before to 0.5 s after a touch-down
+    of the simulated stroke (where the tip meets a surface with no trace yet)."""
+    from thermoteach_app.core.segmentation.training.data import sample_frames, scene_config
+    from thermoteach_app.core.sensors.simulated.cell import SimulatedCell
+
+    for seed in (5, 17, 40):
+        cell = SimulatedCell(scene_config(seed))
+        starts = [a for a, _b in cell.plan.contact_intervals()]
+        idx = sample_frames(cell, 3, np.random.default_rng(seed))
+        assert len(set(idx.tolist())) == 3 and np.all(np.diff(idx) > 0)
+        times = idx / cell.frame_rate_hz
+        near = [any(-0.1 <= t - a <= 0.5 for a in starts) for t in times]
+        assert any(near), (seed, times, starts)

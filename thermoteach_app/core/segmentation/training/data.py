@@ -176,17 +176,50 @@ def point_sets(
     return out
 
 
+def touch_down_frames(cell: Any, before_s: float = 0.1, after_s: float = 0.5) -> NDArray[np.int64]:
+    """Indices of ``cell``'s frames from ``before_s`` before to ``after_s`` after a touch-down.
+
+    A touch-down is the start of each contact interval of the simulated stroke.
+    """
+    times = np.array([cell.frame_time_s(i) for i in range(cell.n_frames)])
+    near = np.zeros(cell.n_frames, dtype=bool)
+    for start, _end in cell.plan.contact_intervals():
+        near |= (times >= start - before_s) & (times <= start + after_s)
+    return np.flatnonzero(near)
+
+
+def sample_frames(cell: Any, frames: int, rng: np.random.Generator) -> NDArray[np.int64]:
+    """``frames`` distinct frame indices of ``cell``, sorted.
+
+    One from the touch-down window (:func:`touch_down_frames`), the rest uniformly from the
+    whole recording.
+    """
+    n = min(frames, cell.n_frames)
+    if n <= 0:
+        return np.zeros(0, dtype=np.int64)
+    window = touch_down_frames(cell)
+    chosen: list[int] = [int(rng.choice(window))] if len(window) else []
+    rest = np.setdiff1d(np.arange(cell.n_frames), chosen)
+    chosen += [int(i) for i in rng.choice(rest, size=n - len(chosen), replace=False)]
+    return np.sort(np.array(chosen, dtype=np.int64))
+
+
 def render_scene(
     seed: int, frames: int, inference: InferenceConfig, config: SimulationConfig | None = None
 ) -> list[PointSet]:
-    """Point sets of ``frames`` frames at random times of scene ``seed`` (``scene_config(seed)`` by default)."""
+    """Point sets of ``frames`` frames of scene ``seed`` (``scene_config(seed)`` by default).
+
+    One frame is drawn from the touch-down window (0.1 s before to 0.5 s after the
+    finger reaches the surface, where no trace lies under the tip yet and the tip is
+    geometrically continuous with the surface), the others at random times.
+    """
     from thermoteach_app.core.fusion import fuse_frame
     from thermoteach_app.core.sensors.simulated.cell import SimulatedCell
 
     cfg = config or scene_config(seed)
     cell = SimulatedCell(cfg)
     rng = np.random.default_rng([seed, 13])
-    idx = np.sort(rng.choice(cell.n_frames, size=min(frames, cell.n_frames), replace=False))
+    idx = sample_frames(cell, frames, rng)
     out: list[PointSet] = []
     for i in idx:
         frame, truth = cell.render_with_truth(int(i))
