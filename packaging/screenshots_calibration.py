@@ -35,7 +35,7 @@ def main() -> int:
     from PySide6.QtCore import QCoreApplication, QEventLoop
     from PySide6.QtWidgets import QApplication
 
-    from thermoteach_app.core.calibration.wizard import CAPTURE, EXTRINSICS, RESULTS
+    from thermoteach_app.core.calibration.wizard import CAPTURE, EXTRINSICS, HAND_EYE, RESULTS, TOUCH_POINTS
     from thermoteach_app.core.cell_status import CellStatus
     from thermoteach_app.ui.calibration_wizard import CalibrationWizardWidget, simulated_wizard
     from thermoteach_app.ui.calibration_wizard.pose_view import PoseView3D
@@ -125,6 +125,19 @@ def main() -> int:
             rp.to_corner_button.click()
             rp.capture_button.click()
     shot("calibration-robot.png")
+    # the other method: hand-eye with the board on the flange (shown, then back to touch points)
+    w.set_robot_method(HAND_EYE)
+    for _ in range(12):
+        if len(wizard.flange_poses()) >= 5:
+            break
+        w.next_robot_pose()
+        frames(1)
+        if rp.capture_pose_button.isEnabled():
+            w.capture_pose()
+    w.next_robot_pose()
+    frames(1)
+    shot("calibration-robot-hand-eye.png")
+    w.set_robot_method(TOUCH_POINTS)
     w.next_button.click()
     end = time.monotonic() + 600
     while wizard.result is None and not wizard.result_error and time.monotonic() < end:

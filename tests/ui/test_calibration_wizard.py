@@ -294,7 +294,7 @@ def test_loading_intrinsics_lets_the_technician_skip_their_steps(qtbot, tmp_path
     w = CalibrationWizardWidget(wizard, cell, live=False)
     qtbot.addWidget(w)
     w.show()
-    assert w.board_page.loaded_label.text() == "calibrated in their steps"
+    assert w.board_page.loaded_label.text() == "none: every step calibrates"
     # a file of another cell: a dialog names it and the problem, nothing changes
     other = cell.rig.rgb_camera
     from thermoteach_app.core.geometry import CameraModel
@@ -303,8 +303,8 @@ def test_loading_intrinsics_lets_the_technician_skip_their_steps(qtbot, tmp_path
         other.width * 2, other.height * 2, other.fx, other.fy, other.cx, other.cy, tuple(other.dist), "rgb"
     )
     bad = write_calibration(tmp_path / "other.yaml", CalibrationRecord(cameras={"rgb": wrong}))
-    assert not w.load_intrinsics(bad)
-    box = w.findChild(QMessageBox, "loadIntrinsicsError")
+    assert not w.load_calibration(bad)
+    box = w.findChild(QMessageBox, "loadCalibrationError")
     assert box is not None and "other.yaml" in box.text() and "this cell's is" in box.text()
     box.close()
     assert wizard.loaded == {}
@@ -312,8 +312,8 @@ def test_loading_intrinsics_lets_the_technician_skip_their_steps(qtbot, tmp_path
         tmp_path / "earlier.yaml",
         CalibrationRecord(cameras={"rgb": cell.rig.rgb_camera, "thermal": cell.rig.thermal_camera}),
     )
-    assert w.load_intrinsics(good)
-    assert "rgb, thermal loaded from" in w.board_page.loaded_label.text()
+    assert w.load_calibration(good)
+    assert "rgb intrinsics, thermal intrinsics loaded from" in w.board_page.loaded_label.text()
     wizard.go_to(RGB_STEP, override=True)  # past the heating check (no live frames here)
     assert w.next_button.isEnabled() and w.blocker_label.text() == ""
     assert "Next skips this step" in w.capture_pages[RGB_STEP].loaded_label.text()
@@ -321,4 +321,61 @@ def test_loading_intrinsics_lets_the_technician_skip_their_steps(qtbot, tmp_path
     assert wizard.step == THERMAL_STEP and w.next_button.isEnabled()
     w.next_button.click()
     assert wizard.step == EXTRINSICS and not w.next_button.isEnabled()  # the poses still to take
+    w.close_workers()
+
+
+def test_hand_eye_with_the_board_on_the_simulated_flange(qtbot, tmp_path):
+    """The robot step's hand-eye method: the board mounted on the simulated UR's flange, taken
+    to new poses, each captured with the 3D sensor's view; a pose deleted; the registration
+    computed in the results against the simulator's true T_base_sensor."""
+    from thermoteach_app.core.calibration.wizard import HAND_EYE, TOUCH_POINTS, pose_angle_deg
+    from thermoteach_app.ui.calibration_wizard import CalibrationWizardWidget, simulated_wizard
+
+    wizard, cell = simulated_wizard(tmp_path / "s", scale=0.4, seed=7, cfg=CFG)
+    wizard.go_to(ROBOT, override=True)
+    w = CalibrationWizardWidget(wizard, cell, live=False)
+    qtbot.addWidget(w)
+    w.show()
+    rp = w.robot_page
+    assert rp.hand_eye_box.isHidden() and not rp.touch_box.isHidden()
+    rp.method_combo.setCurrentIndex(1)
+    assert wizard.robot_method == HAND_EYE and cell.T_flange_board is not None
+    assert rp.touch_box.isHidden() and not rp.hand_eye_box.isHidden()
+    assert w.blocker_label.text() == "Next is disabled: 0 of 8 flange poses"
+    for _ in range(20):
+        if len(wizard.flange_poses()) == 9:
+            break
+        assert w.next_robot_pose()
+        w.analyse_now()
+        if rp.capture_pose_button.isEnabled():
+            rp.capture_pose_button.click()
+    assert len(wizard.flange_poses()) == 9 and rp.pose_table.rowCount() == 9
+    assert rp.pose_table.item(0, 2).text() == "0.0"
+    assert "9 of 8 poses" in rp.spread_label.text()
+    # a captured pose is the robot's: the flange the simulated UR reports
+    last = list(wizard.flange_poses().values())[-1]
+    assert pose_angle_deg(last, cell.T_base_flange) < 1e-9
+    # the same pose again is refused, with the reason
+    w.capture_pose()
+    assert "refused: too close to view" in rp.status_label.text()
+    rp.pose_table.selectRow(0)
+    rp.delete_pose_button.click()
+    assert len(wizard.flange_poses()) == 8 and w.next_button.isEnabled()
+    w.next_button.click()
+    assert wizard.step == RESULTS
+    qtbot.waitUntil(lambda: wizard.result is not None or bool(wizard.result_error), timeout=TIMEOUT_MS)
+    res = wizard.result
+    assert res is not None and res.robot.method == "hand_eye", wizard.result_error
+    err_mm = 1000 * np.linalg.norm(res.robot.T_base_sensor.translation - cell.rig.T_base_sensor.translation)
+    assert err_mm < 0.5 and pose_angle_deg(res.robot.T_base_sensor, cell.rig.T_base_sensor) < 0.1
+    robot = [c for c in wizard.checks() if c.name == "robot residual"]
+    assert robot and robot[0].ok and robot[0].value < 0.1
+    # back to touch points: the board comes off the flange, the flange poses are kept
+    wizard.back()
+    w.set_robot_method(TOUCH_POINTS)
+    assert cell.T_flange_board is None and len(wizard.flange_poses()) == 8
+    assert (
+        rp.method_combo.currentIndex() == 0
+        and w.blocker_label.text() == "Next is disabled: 0 of 8 touch points"
+    )
     w.close_workers()

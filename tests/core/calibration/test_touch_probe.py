@@ -32,6 +32,11 @@ def test_a_real_ur_probe_reads_the_tcp_pose_the_controller_reports():
     probe.connect()
     fake.tcp_pose = [0.41, -0.12, 0.035, 3.1, 0.0, 0.0]
     assert probe.read_tcp() == (0.41, -0.12, 0.035)
+    # the whole pose (hand-eye): the rotation vector is the controller's axis-angle
+    pose = probe.read_pose()
+    np.testing.assert_allclose(pose.translation, [0.41, -0.12, 0.035])
+    np.testing.assert_allclose(pose.rotation, Rotation.from_rotvec([3.1, 0, 0]).as_matrix(), atol=1e-12)
+    assert (pose.src, pose.dst) == ("flange", "base")
     fake.tcp_pose = [float("nan")] * 6
     with pytest.raises(TouchProbeError, match="no valid TCP pose"):
         probe.read_tcp()

@@ -36,22 +36,30 @@ class RegistrationResult:
     residuals_m:
         (N,) distance of each point (or corner) from its fitted position (m).
     method:
-        ``"touch_points"`` or ``"hand_eye"``.
+        ``"touch_points"``, ``"hand_eye"``, or ``"loaded"`` (from an earlier calibration file,
+        whose residuals are known only by their summary).
     T_flange_board:
         Hand-eye only: the board's mount on the flange.
+    summary_mm:
+        (RMS, max) in mm where ``residuals_m`` is empty (a loaded registration); NaN when unknown.
     """
 
     T_base_sensor: Transform
     residuals_m: NDArray[np.float64]
     method: str
     T_flange_board: Transform | None = None
+    summary_mm: tuple[float, float] | None = None
 
     @property
     def rms_mm(self) -> float:
+        if len(self.residuals_m) == 0:
+            return float(self.summary_mm[0]) if self.summary_mm else float("nan")
         return float(np.sqrt(np.mean(self.residuals_m**2))) * 1000.0
 
     @property
     def max_mm(self) -> float:
+        if len(self.residuals_m) == 0:
+            return float(self.summary_mm[1]) if self.summary_mm else float("nan")
         return float(np.max(self.residuals_m)) * 1000.0
 
 

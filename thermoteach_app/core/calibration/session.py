@@ -292,8 +292,9 @@ class CalibrationSession:
             rec.quality["rms_px_rgb_thermal"] = res.rgb_thermal_rms_px
         if res.robot is not None:
             rec.transforms["T_base_sensor"] = res.robot.T_base_sensor
-            rec.quality["robot_rms_mm"] = res.robot.rms_mm
-            rec.quality["robot_max_mm"] = res.robot.max_mm
+            for key, mm in (("robot_rms_mm", res.robot.rms_mm), ("robot_max_mm", res.robot.max_mm)):
+                if np.isfinite(mm):  # a loaded registration may come without its figures
+                    rec.quality[key] = mm
         return rec
 
     def rig(self, res: SessionResult) -> Rig:

@@ -1,7 +1,9 @@
 """The simulated calibration cell: a movable board, the three sensors, a UR for touch points.
 
 The technician moves the board by keys or to the suggested pose; the simulated sensors render
-it; the simulated UR's TCP is jogged onto board corners.
+it; the simulated UR's TCP is jogged onto board corners. For hand-eye registration the board
+is mounted on the UR's flange (:meth:`SimulatedCalibrationCell.mount_on_flange`): then the
+robot carries it, and every move of the board is a move of the flange.
 
 Frames: the board pose is ``T_sensor_board`` (the 3D sensor's frame); moves are given in the
 frame of the camera that guides the step (``"rgb"`` or ``"thermal"``): translations in metres
@@ -59,8 +61,80 @@ class SimulatedCalibrationCell:
         self.touch_noise_m = touch_noise_m
         self.look = BoardAppearance()
         self.heated = heated
+        #: the board's mount on the flange while it is mounted (hand-eye), else None
+        self.T_flange_board: Transform | None = None
         self.T_sensor_board = self._facing(THERMAL, 1.0)
         self.tcp_base_m = self.rig.T_base_sensor.apply(np.array([[0.0, 0.2, 0.8]]))[0]
+
+    # -- the board, free or on the flange ----------------------------------------------------------
+    @property
+    def T_sensor_board(self) -> Transform:  # noqa: N802
+        """Where the board is (3D sensor frame)."""
+        return self._T_sensor_board
+
+    @T_sensor_board.setter
+    def T_sensor_board(self, pose: Transform) -> None:  # noqa: N802
+        # mounted, the flange follows the board (the robot is what moves it)
+        self._T_sensor_board = Transform(pose.matrix, "board", "sensor")
+        if self.T_flange_board is not None:
+            self.tcp_base_m = self.T_base_flange.translation.copy()
+
+    @property
+    def T_base_flange(self) -> Transform:  # noqa: N802
+        """The flange's pose in the base frame: where the board puts it while mounted."""
+        if self.T_flange_board is None:
+            raise ValueError("the board is not on the flange")
+        t = self.rig.T_base_sensor @ self.T_sensor_board @ self.T_flange_board.inverse()
+        return Transform(t.matrix, "flange", "base")
+
+    def mount_on_flange(self, on: bool = True, stand_off_m: float = 0.08) -> None:
+        """Mount the board on the flange (hand-eye) or take it off (it stays where it is).
+
+        The mount: the board's centre ``stand_off_m`` along the flange's z, its face (board
+        z) against the flange's z, turned 30 degrees about it and 5 mm off-centre, so that
+        the registration has a mount to find that is not the identity.
+        """
+        if not on:
+            self.T_flange_board = None
+            return
+        r = Rotation.from_euler("xz", [180.0, 30.0], degrees=True).as_matrix()
+        centre_flange = np.array([0.005, -0.003, stand_off_m])
+        self.T_flange_board = Transform.from_rt(r, centre_flange - r @ self.board.center_m, "board", "flange")
+        self.T_sensor_board = self.T_sensor_board  # the flange moves to where the board is
+
+    def next_flange_pose(self, max_tilt_deg: float = 30.0) -> bool:
+        """Move the board (and so the flange) to a new random pose for hand-eye.
+
+        Turned up to ``max_tilt_deg`` about both image axes and about the view, 0.85-1.15 m
+        from the 3D sensor, wholly in its image. False when no pose fits (the board stays).
+        """
+        cam = self.rig.depth_camera
+        r = self.hand_rng
+        ident = Transform.identity("sensor", "sensor")
+        for _ in range(20):
+            s = PoseSuggestion(
+                (cam.width * r.uniform(0.35, 0.65), cam.height * r.uniform(0.35, 0.65)),
+                float(r.uniform(-max_tilt_deg, max_tilt_deg)),
+                float(r.uniform(-max_tilt_deg, max_tilt_deg)),
+                float(r.uniform(0.85, 1.15)),
+                "",
+            )
+            pose = pose_for_suggestion(
+                s, cam, ident, self.board, [(cam, ident)], r.uniform(-max_tilt_deg, max_tilt_deg)
+            )
+            if pose is not None:
+                self.T_sensor_board = pose
+                return True
+        return False
+
+    def read_pose(self) -> Transform:
+        """The robot's pose (base frame).
+
+        The flange while the board is mounted, else the TCP (the probe tip, oriented as the base).
+        """
+        if self.T_flange_board is not None:
+            return self.T_base_flange
+        return Transform.from_rt(np.eye(3), self.tcp_base_m, "flange", "base")
 
     @property
     def heated(self) -> bool:
@@ -138,7 +212,17 @@ class SimulatedCalibrationCell:
         return self.rig.T_base_sensor.apply(pose.apply(self.board.object_points()[[corner]]))[0]
 
     def jog(self, axis: int, step_m: float) -> None:
-        """Move the TCP along base axis ``axis`` (0 x, 1 y, 2 z) by ``step_m`` metres."""
+        """Move the TCP along base axis ``axis`` (0 x, 1 y, 2 z) by ``step_m`` metres.
+
+        With the board mounted, the flange moves, and the board with it.
+        """
+        if self.T_flange_board is not None:
+            d = np.zeros(3)
+            d[axis] = step_m
+            m = self.T_sensor_board.matrix.copy()
+            m[:3, 3] += self.rig.T_base_sensor.inverse().apply_vectors(d[None])[0]
+            self.T_sensor_board = Transform(m, "board", "sensor")
+            return
         self.tcp_base_m = self.tcp_base_m.copy()
         self.tcp_base_m[axis] += step_m
 

@@ -19,6 +19,8 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
+from thermoteach_app.core.geometry import Transform
+
 #: Active and stated TCP agree when their positions are within this (m) ...
 TCP_POSITION_TOLERANCE_M = 0.0005
 #: ... and their orientations within this (rad, 0.5 degrees).
@@ -53,6 +55,13 @@ class TouchProbe(Protocol):
 
     def read_tcp(self) -> tuple[float, float, float]:
         """The TCP position the robot reports now (base frame, m); raises when it cannot."""
+
+    def read_pose(self) -> Transform:
+        """The TCP pose the robot reports now, ``T_base_tcp``; raises when it cannot.
+
+        Named ``"flange"`` -> ``"base"``: for hand-eye, the board's mount is then found
+        relative to the TCP.
+        """
 
     def jog(self, axis: int, step_m: float) -> None:
         """Move the TCP along base axis ``axis`` (0 x, 1 y, 2 z) by ``step_m`` metres."""
@@ -107,15 +116,24 @@ class RobotTouchProbe:
         self.robot.disconnect()
 
     def read_tcp(self) -> tuple[float, float, float]:
+        p = self._tcp_pose()[:3]
+        return (float(p[0]), float(p[1]), float(p[2]))
+
+    def read_pose(self) -> Transform:
+        p = self._tcp_pose()
+        return Transform.from_rotvec(p[3:], p[:3], "flange", "base")
+
+    def _tcp_pose(self) -> NDArray[np.float64]:
+        """(6,) [x, y, z, rx, ry, rz] (m, rad) the controller reports, checked."""
         if not self.is_connected:
             raise TouchProbeError(f"{self.description}: not connected")
         state = self.robot.state()
         if state.status == "protective_stop":
             raise TouchProbeError(f"{self.description}: protective stop; clear it on the teach pendant")
-        p = np.asarray(state.tcp_pose, dtype=np.float64)[:3]
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
+        p = np.asarray(state.tcp_pose, dtype=np.float64).ravel()
+        if p.shape != (6,) or not np.all(np.isfinite(p)):
             raise TouchProbeError(f"{self.description}: the controller reports no valid TCP pose")
-        return (float(p[0]), float(p[1]), float(p[2]))
+        return p
 
     def jog(self, axis: int, step_m: float) -> None:
         raise TouchProbeError(f"{self.description}: no jogging from here; use freedrive or the pendant")

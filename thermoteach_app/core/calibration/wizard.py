@@ -12,6 +12,7 @@ view), so a closed or crashed wizard resumes where it was.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -26,6 +27,7 @@ from thermoteach_app.core.calibration.coverage import CoverageConfig, CoverageMo
 from thermoteach_app.core.calibration.detect import OK, Detection, detect_rgb, detect_thermal
 from thermoteach_app.core.calibration.poses3d import PoseScene
 from thermoteach_app.core.calibration.poses3d import pose_scene as build_pose_scene
+from thermoteach_app.core.calibration.robot_registration import RegistrationResult
 from thermoteach_app.core.calibration.session import (
     CalibrationSession,
     CalibrationView,
@@ -34,7 +36,7 @@ from thermoteach_app.core.calibration.session import (
     ViewDetections,
 )
 from thermoteach_app.core.frames import RGB, THERMAL
-from thermoteach_app.core.geometry import CameraModel
+from thermoteach_app.core.geometry import CameraModel, Transform
 
 BOARD, RGB_STEP, THERMAL_STEP, EXTRINSICS, ROBOT, RESULTS = (
     "board",
@@ -58,6 +60,9 @@ CAPTURE = {RGB_STEP: RGB, THERMAL_STEP: THERMAL, EXTRINSICS: THERMAL}
 #: The step that calibrates each camera's intrinsics.
 INTRINSICS_STEP = {RGB: RGB_STEP, THERMAL: THERMAL_STEP}
 WIZARD_FILE = "wizard.json"
+#: the robot step's two methods: the TCP on board corners, or the board on the flange
+TOUCH_POINTS, HAND_EYE = "touch_points", "hand_eye"
+ROBOT_METHODS = (TOUCH_POINTS, HAND_EYE)
 
 
 @dataclass(frozen=True)
@@ -81,6 +86,11 @@ class WizardConfig:
         Defaults 0.5 px, 1 mm, 2 mm.
     min_touch_points:
         Touch points the robot step needs. Default 6.
+    min_hand_eye_views, hand_eye_spread_deg, hand_eye_similar_deg, hand_eye_similar_m:
+        Hand-eye (board on the flange): flange poses the robot step needs (default 8), the
+        rotation each of two independent axes must span (default 20 degrees: Tsai's and Shah's
+        solutions degrade with small rotations), and how far a new pose must be from every
+        pose taken (rotation 5 degrees or translation 20 mm).
     working_distance_m:
         Distance (m) at which px errors are given in mm.
     """
@@ -93,6 +103,10 @@ class WizardConfig:
     max_consistency_mm: float = 1.0
     max_residual_mm: float = 2.0
     min_touch_points: int = 6
+    min_hand_eye_views: int = 8
+    hand_eye_spread_deg: float = 20.0
+    hand_eye_similar_deg: float = 5.0
+    hand_eye_similar_m: float = 0.02
     working_distance_m: float = 1.0
 
 
@@ -195,6 +209,11 @@ class CalibrationWizard:
         self.loaded: dict[str, CameraModel] = {}
         self.loaded_rms_px: dict[str, float] = {}
         self.loaded_from: Path | None = None
+        #: a robot registration loaded with them (T_base_sensor, its RMS and max in mm)
+        self.loaded_robot: Transform | None = None
+        self.loaded_robot_mm: tuple[float, float] = (float("nan"), float("nan"))
+        #: how the robot step registers the robot: "touch_points" or "hand_eye"
+        self.robot_method = TOUCH_POINTS
         self._corner_cache: dict[int, dict[str, float]] = {}
         self._models = self._new_models()
 
@@ -236,6 +255,9 @@ class CalibrationWizard:
             "loaded_from": str(self.loaded_from or ""),
             "loaded": {k: c.to_dict() for k, c in self.loaded.items()},
             "loaded_rms_px": self.loaded_rms_px,
+            "loaded_robot": None if self.loaded_robot is None else self.loaded_robot.to_dict(),
+            "loaded_robot_mm": list(self.loaded_robot_mm),
+            "robot_method": self.robot_method,
         }
         (self.folder / WIZARD_FILE).write_text(json.dumps(doc, indent=1))
 
@@ -257,6 +279,8 @@ class CalibrationWizard:
             w._models = w._new_models()
             w.view_steps = {k: v for k, v in doc.get("view_steps", {}).items() if k in w.session.views}
             for vid, step in w.view_steps.items():
+                if step not in CAPTURE:  # hand-eye views: the robot step keeps no coverage
+                    continue
                 c = w._step_corners(vid, step)
                 if c is not None:
                     w._models[step].add(vid, c)
@@ -265,19 +289,29 @@ class CalibrationWizard:
             w.loaded = {k: CameraModel.from_dict(d) for k, d in doc.get("loaded", {}).items()}
             w.loaded_rms_px = {k: float(v) for k, v in doc.get("loaded_rms_px", {}).items()}
             w.loaded_from = Path(doc["loaded_from"]) if doc.get("loaded_from") else None
+            if doc.get("loaded_robot"):
+                w.loaded_robot = Transform.from_dict(doc["loaded_robot"])
+                rms, mx = doc.get("loaded_robot_mm", [float("nan")] * 2)
+                w.loaded_robot_mm = (float(rms), float(mx))
+            if doc.get("robot_method") in ROBOT_METHODS:
+                w.robot_method = doc["robot_method"]
         return w
 
-    def load_intrinsics(self, path: str | Path) -> list[str]:
-        """Take the RGB and thermal intrinsics of an earlier calibration file; their steps may be skipped.
+    def load_calibration(self, path: str | Path) -> list[str]:
+        """Take the intrinsics and robot registration of an earlier calibration file.
 
-        A step without views then uses the loaded camera as it is (only its pose relative to
-        the 3D sensor is calibrated); views taken in the step calibrate the intrinsics afresh.
-        Returns the cameras loaded.
+        Their steps may then be skipped.
+        A camera step without views then uses the loaded camera as it is (only its pose
+        relative to the 3D sensor is calibrated); views taken in the step calibrate the
+        intrinsics afresh. A loaded ``T_base_sensor`` stands in for the robot step while it
+        has no touch points or flange poses: it stays valid as long as neither the 3D sensor
+        nor the robot's base has moved (the cameras are calibrated relative to the 3D sensor).
+        Returns what was loaded (``"rgb"``, ``"thermal"``, ``"robot"``).
 
         Raises
         ------
         InputFileError
-            The file cannot be read (:func:`read_calibration`), holds neither camera, or a
+            The file cannot be read (:func:`read_calibration`), holds none of them, or a
             camera's image size is not this cell's (the message names the file and both sizes).
         """
         from thermoteach_app.core.calibration.calibration_file import read_calibration
@@ -296,15 +330,22 @@ class CalibrationWizard:
                     f"its {name} camera is {cam.width}x{cam.height}, this cell's is {want.width}x{want.height}",
                 )
             got[name] = cam
-        if not got:
-            raise InputFileError(path, "holds no rgb or thermal camera intrinsics")
+        robot = rec.transforms.get("T_base_sensor")
+        if not got and robot is None:
+            raise InputFileError(path, "holds no rgb or thermal camera intrinsics and no robot registration")
         self.loaded = got
         self.loaded_rms_px = {k: float(v) for k, v in rec.camera_rms_px.items() if k in got}
+        self.loaded_robot = robot
+        nan = float("nan")
+        self.loaded_robot_mm = (
+            float(rec.quality.get("robot_rms_mm", nan)),
+            float(rec.quality.get("robot_max_mm", nan)),
+        )
         self.loaded_from = Path(path)
         self.result = None
         self.save()
         self.views_changed.emit()
-        return sorted(got)
+        return sorted(got) + ([] if robot is None else ["robot"])
 
     def fixed_cameras(self) -> dict[str, CameraModel]:
         """The loaded intrinsics of every camera whose step has no views (for :meth:`CalibrationSession.compute`)."""
@@ -312,6 +353,19 @@ class CalibrationWizard:
 
     def loaded_note(self, step: str) -> str:
         """What the step uses instead of its views ("" when nothing is loaded for it)."""
+        if step == ROBOT:
+            if self.loaded_robot is None:
+                return ""
+            rms = self.loaded_robot_mm[0]
+            fig = f", residual {rms:.2f} mm" if np.isfinite(rms) else ""
+            if self._robot_data():
+                return (
+                    f"robot registration loaded from {self.loaded_from}{fig}; the one taken here replaces it"
+                )
+            return (
+                f"robot registration loaded from {self.loaded_from}{fig}: Next skips this step "
+                "(valid while neither the 3D sensor nor the robot has moved)"
+            )
         name = CAPTURE.get(step)
         if step == EXTRINSICS or name not in self.loaded:
             return ""
@@ -338,10 +392,9 @@ class CalibrationWizard:
             step == RGB_STEP or (step == EXTRINSICS and th is not None and th.found)
         ):
             rgb = detect_rgb(frame.rgb, b, cfg)
+        hand_eye = step == ROBOT and self.robot_method == HAND_EYE
         if (
-            step == EXTRINSICS
-            and rgb is not None
-            and rgb.found
+            (hand_eye or (step == EXTRINSICS and rgb is not None and rgb.found))
             and frame.intensity is not None
             and frame.depth_m is not None
         ):
@@ -376,6 +429,14 @@ class CalibrationWizard:
             self._previous[self.step] = det.corners if det is not None and det.found else None
             still = det is not None and det.found and a.verdict.code != "moving"
             self._steady = self._steady + 1 if still else 0
+        elif self.step == ROBOT and self.robot_method == HAND_EYE:
+            b3 = a.board3d
+            a.verdict = (
+                Verdict(OK, "the 3D sensor sees the board")
+                if b3 is not None and b3.found
+                else Verdict("not_in_3d", "the 3D sensor does not see the whole board: "
+                             + (b3.reason if b3 is not None else "no 3D sensor images"))
+            )  # fmt: skip
         self.live = a
         self.live_changed.emit()
         return a
@@ -473,6 +534,87 @@ class CalibrationWizard:
         self.save()
         self.views_changed.emit()
 
+    # -- hand-eye: the board on the flange ------------------------------------------------------
+    def set_robot_method(self, method: str) -> None:
+        """``"touch_points"`` or ``"hand_eye"``; the data of both are kept, the chosen one is used."""
+        if method not in ROBOT_METHODS:
+            raise ValueError(f"robot registration is one of {', '.join(ROBOT_METHODS)}, not {method!r}")
+        self.robot_method = method
+        self.live = None
+        self.result = None
+        self.save()
+        self.views_changed.emit()
+
+    def flange_poses(self) -> dict[str, Transform]:
+        """The hand-eye views' robot poses (view id -> ``T_base_flange``)."""
+        return {
+            vid: v.T_base_flange
+            for vid, v in self.session.views.items()
+            if self.view_steps.get(vid) == ROBOT and v.T_base_flange is not None
+        }
+
+    def capture_flange(self, T_base_flange: Transform) -> Verdict:  # noqa: N803
+        """Add the live frame, with the robot's pose ``T_base_flange``, as a hand-eye view.
+
+        ``T_base_flange`` is the flange or TCP in the base frame. Refused when the 3D sensor
+        does not see the board or the pose is too close to one already taken. Only the 3D
+        sensor's images are kept.
+        """
+        if self.step != ROBOT or self.robot_method != HAND_EYE:
+            return Verdict("wrong_step", "flange poses are captured in the robot step, method hand-eye")
+        a = self.live
+        if a is None:
+            return Verdict("no_frame", "no live frame yet")
+        if not a.verdict.accepted:
+            return a.verdict
+        cfg = self.cfg
+        for vid, pose in self.flange_poses().items():
+            rot, move = _pose_distance(pose, T_base_flange)
+            if rot < cfg.hand_eye_similar_deg and move < cfg.hand_eye_similar_m:
+                return Verdict(
+                    "similar",
+                    f"too close to view {vid} ({rot:.1f} degrees, {1000 * move:.0f} mm): turn the flange "
+                    f"by {cfg.hand_eye_similar_deg:g} degrees or move it by {1000 * cfg.hand_eye_similar_m:.0f} mm",
+                )
+        k = 1 + max(
+            [int(v.rsplit("_", 1)[1]) for v in self.session.views if v.startswith(ROBOT + "_")] or [0]
+        )
+        vid = f"{ROBOT}_{k:03d}"
+        f = a.frame
+        pose = Transform(T_base_flange.matrix, "flange", "base")
+        self.session.add_view(CalibrationView(vid, None, None, f.intensity, f.depth_m, pose))
+        self.session.cache_detections(vid, ViewDetections(None, None, a.board3d))
+        self.view_steps[vid] = ROBOT
+        self.result = None
+        self.save()
+        self.views_changed.emit()
+        return Verdict(OK, f"view {vid} taken")
+
+    def hand_eye_spread_deg(self) -> tuple[float, float]:
+        """How far the flange poses turn about their two best-spread independent axes (degrees).
+
+        The rotations relative to the first pose, as rotation vectors, summarised by their
+        principal spreads: the largest and second largest (twice the standard deviation).
+        A hand-eye registration is determined only when both are large.
+        """
+        from scipy.spatial.transform import Rotation
+
+        poses = list(self.flange_poses().values())
+        if len(poses) < 3:
+            return (0.0, 0.0)
+        r0 = Rotation.from_matrix(poses[0].rotation)
+        vecs = np.degrees(
+            np.array([(r0.inv() * Rotation.from_matrix(p.rotation)).as_rotvec() for p in poses])
+        )
+        sv = np.linalg.svd(vecs - vecs.mean(axis=0), compute_uv=False) / np.sqrt(len(vecs))
+        return (float(2 * sv[0]), float(2 * sv[1]))
+
+    def _robot_data(self) -> bool:
+        """Whether the chosen robot method has data of its own (touch points or flange poses)."""
+        if self.robot_method == HAND_EYE:
+            return bool(self.flange_poses())
+        return bool(self.session.touch_points)
+
     # -- steps ----------------------------------------------------------------------------
     def blocker(self, step: str | None = None) -> str:
         """Why Next is disabled on ``step`` ("" when it may advance)."""
@@ -492,6 +634,21 @@ class CalibrationWizard:
             st = self.coverage(step)
             return "" if st.complete else "coverage not reached: " + "; ".join(st.missing)
         if step == ROBOT:
+            if self.loaded_robot is not None and not self._robot_data():
+                return ""  # the loaded registration stands in
+            if self.robot_method == HAND_EYE:
+                n, need = len(self.flange_poses()), self.cfg.min_hand_eye_views
+                if n < need:
+                    return f"{n} of {need} flange poses"
+                first, second = self.hand_eye_spread_deg()
+                want = self.cfg.hand_eye_spread_deg
+                if second < want:
+                    axis = "about another axis" if first >= want else "further"
+                    return (
+                        f"the flange poses turn {first:.0f} and {second:.0f} degrees about their two main "
+                        f"axes, need {want:g}: turn the board {axis}"
+                    )
+                return ""
             n = len(self.session.touch_points)
             if n < self.cfg.min_touch_points:
                 return f"{n} of {self.cfg.min_touch_points} touch points"
@@ -543,6 +700,34 @@ class CalibrationWizard:
         if self.result is not None:
             cameras = {name: (ref.camera, ref.T_ref_cam) for name, ref in self.result.refined.items()}
         return build_pose_scene(s.board, s.depth_camera, poses, cameras)
+
+    def computation(self) -> Callable[[], SessionResult]:
+        """The calibration as a job for a worker thread (it works on a copy of the session).
+
+        Loaded intrinsics stand in for camera steps without views; the robot is registered
+        with the chosen method only (the other method's data are left out), and a loaded
+        registration stands in when that method has no data.
+        """
+        from dataclasses import replace
+
+        session, fixed = self.session.copy(), self.fixed_cameras()
+        if self.robot_method == HAND_EYE:
+            session.touch_points = []
+        else:
+            session.views = {k: replace(v, T_base_flange=None) for k, v in session.views.items()}
+        loaded = None
+        if self.loaded_robot is not None and not self._robot_data():
+            loaded = RegistrationResult(
+                self.loaded_robot, np.zeros(0), "loaded", summary_mm=self.loaded_robot_mm
+            )
+
+        def run() -> SessionResult:
+            res = session.compute(fixed=fixed)
+            if res.robot is None and loaded is not None:
+                res.robot = loaded
+            return res
+
+        return run
 
     def set_result(self, result: SessionResult | None, error: str = "") -> None:
         self.result, self.result_error = result, error
@@ -615,17 +800,14 @@ class CalibrationWizard:
                 )
             )
         if res.robot is not None:
-            okr = res.robot.rms_mm <= cfg.max_residual_mm
-            out.append(
-                Check(
-                    "robot residual",
-                    res.robot.rms_mm,
-                    cfg.max_residual_mm,
-                    "mm",
-                    okr,
-                    "" if okr else "check the touch points: the TCP must be on the corner the view shows",
-                )
-            )
+            okr = bool(res.robot.rms_mm <= cfg.max_residual_mm)
+            advice = {
+                "touch_points": "check the touch points: the TCP must be on the corner the view shows",
+                "hand_eye": "take more flange poses, turned further about two axes, with the board still",
+                "loaded": f"the registration loaded from {self.loaded_from} is poor: register the robot again",
+            }.get(res.robot.method, "")
+            name = "robot residual" + (" (loaded)" if res.robot.method == "loaded" else "")
+            out.append(Check(name, res.robot.rms_mm, cfg.max_residual_mm, "mm", okr, "" if okr else advice))
         else:
             out.append(
                 Check(
@@ -634,7 +816,7 @@ class CalibrationWizard:
                     cfg.max_residual_mm,
                     "mm",
                     False,
-                    "take touch points in the robot step",
+                    "take touch points or flange poses in the robot step",
                 )
             )
         return out  # fmt: skip
@@ -671,3 +853,14 @@ class CalibrationWizard:
         self.saved_to = Path(out)
         self.save()
         return out
+
+
+def pose_angle_deg(a: Transform, b: Transform) -> float:
+    """The rotation (degrees) between two poses of the same frame."""
+    r = a.rotation.T @ b.rotation
+    return float(np.degrees(np.arccos(np.clip((np.trace(r) - 1) / 2, -1.0, 1.0))))
+
+
+def _pose_distance(a: Transform, b: Transform) -> tuple[float, float]:
+    """Rotation (degrees) and translation (m) between two poses of the same frame."""
+    return pose_angle_deg(a, b), float(np.linalg.norm(a.translation - b.translation))

@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from PySide6.QtCore import QSize, Qt, QTimer
 from PySide6.QtGui import QIcon, QKeyEvent, QPixmap
 from PySide6.QtWidgets import (
@@ -38,11 +39,15 @@ from thermoteach_app.core.calibration.wizard import (
     BOARD,
     CAPTURE,
     EXTRINSICS,
+    HAND_EYE,
     RESULTS,
     ROBOT,
+    ROBOT_METHODS,
     STEPS,
     TITLES,
+    TOUCH_POINTS,
     CalibrationWizard,
+    pose_angle_deg,
 )
 from thermoteach_app.core.frames import RGB
 from thermoteach_app.ui.binding import bind
@@ -96,9 +101,10 @@ class BoardPage(QWidget):
         self.contrast_label = QLabel("waiting for the thermal camera")
         self.contrast_label.setObjectName("heatingCheck")
         self.thermal_view = ImageView()
-        self.load_button = QPushButton("Load intrinsics\N{HORIZONTAL ELLIPSIS}")
+        self.load_button = QPushButton("Load an earlier calibration\N{HORIZONTAL ELLIPSIS}")
         self.load_button.setToolTip(
-            "Take the RGB and thermal intrinsics of an earlier calibration file: their steps can be skipped"
+            "Take the RGB and thermal intrinsics and the robot registration of an earlier calibration "
+            "file: their steps can be skipped"
         )
         self.loaded_label = QLabel()
         self.loaded_label.setWordWrap(True)
@@ -109,7 +115,7 @@ class BoardPage(QWidget):
         form.addRow("Board", self.size_label)
         form.addRow("Squares", self.square_label)
         form.addRow("Heating check", self.contrast_label)
-        form.addRow("Intrinsics", loaded)
+        form.addRow("Earlier calibration", loaded)
         lay = QVBoxLayout(self)
         lay.addLayout(form)
         lay.addWidget(self.thermal_view, 1)
@@ -117,10 +123,10 @@ class BoardPage(QWidget):
 
     def refresh_loaded(self) -> None:
         w = self.wizard
+        names = [f"{n} intrinsics" for n in sorted(w.loaded)]
+        names += ["robot registration"] if w.loaded_robot is not None else []
         self.loaded_label.setText(
-            f"{', '.join(sorted(w.loaded))} loaded from {w.loaded_from}"
-            if w.loaded
-            else "calibrated in their steps"
+            f"{', '.join(names)} loaded from {w.loaded_from}" if names else "none: every step calibrates"
         )
 
     def refresh(self) -> None:
@@ -236,15 +242,25 @@ class CapturePage(QWidget):
 
 
 class RobotPage(QWidget):
-    """Touch points: the tool tip onto a board corner of an extrinsics view, then "Capture TCP".
+    """The robot's registration, by one of two methods.
 
-    The simulated UR is jogged by buttons (or straight onto the corner); a real UR is connected
-    and guided by hand in freedrive. The TCP the controller uses is shown against the tool's.
+    Touch points: the tool tip onto a board corner of an extrinsics view, then "Capture TCP".
+    Hand-eye: the board on the flange, the robot taken to poses turned about two axes, each
+    captured with the 3D sensor's view of the board. The simulated UR is jogged by buttons (or
+    straight onto the corner, or to a new random pose); a real UR is connected and guided by
+    hand in freedrive. The TCP the controller uses is shown against the tool's.
     """
 
     def __init__(self, wizard: CalibrationWizard, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self.wizard = wizard
+        self.method_combo = QComboBox()
+        self.method_combo.addItem("Touch points: the probe tip on board corners", TOUCH_POINTS)
+        self.method_combo.addItem("Hand-eye: the board on the flange", HAND_EYE)
+        self.method_combo.setCurrentIndex(ROBOT_METHODS.index(wizard.robot_method))
+        self.loaded_label = QLabel()
+        self.loaded_label.setObjectName("pageNote")
+        self.loaded_label.setWordWrap(True)
         self.view_combo = QComboBox()
         self.corner_spin = QSpinBox()
         self.corner_spin.setRange(0, wizard.board.n_corners - 1)
@@ -253,7 +269,7 @@ class RobotPage(QWidget):
         self.freedrive_button = QPushButton("Freedrive")
         self.freedrive_button.setCheckable(True)
         self.freedrive_button.setToolTip(
-            "Freedrive on: guide the arm by hand until the probe tip rests on the corner"
+            "Freedrive on: guide the arm by hand (the probe tip onto the corner, or the board to a new pose)"
         )
         self.tcp_label = QLabel("–")
         self.tool_label = QLabel("–")
@@ -269,12 +285,6 @@ class RobotPage(QWidget):
                 b = QPushButton(f"{name}{'+' if sign > 0 else '-'}")
                 self.jog_buttons[(axis, sign)] = b
                 jog.addWidget(b, axis, k)
-        self.to_corner_button = QPushButton("Jog onto the corner (simulated)")
-        self.capture_button = QPushButton("Capture TCP")
-        self.table = QTableWidget(0, 3)
-        self.table.setHorizontalHeaderLabels(["view", "corner", "TCP x, y, z (mm, base frame)"])
-        self.table.horizontalHeader().setStretchLastSection(True)
-        self.remove_button = QPushButton("Remove touch point")
         self.status_label = QLabel()
         self.status_label.setWordWrap(True)
         form = QFormLayout()
@@ -283,26 +293,94 @@ class RobotPage(QWidget):
         robot_row.addWidget(self.connect_button)
         robot_row.addWidget(self.freedrive_button)
         form.addRow("Robot", robot_row)
-        form.addRow("View (board where it was)", self.view_combo)
-        form.addRow("Board corner", self.corner_spin)
         form.addRow("TCP used", self.tool_label)
         form.addRow("TCP now (base frame)", self.tcp_label)
         form.addRow("Jog step", self.step_spin)
         self.form = form
         self.jog_layout = jog
+        # touch points
+        self.to_corner_button = QPushButton("Jog onto the corner (simulated)")
+        self.capture_button = QPushButton("Capture TCP")
+        self.table = QTableWidget(0, 3)
+        self.table.setHorizontalHeaderLabels(["view", "corner", "TCP x, y, z (mm, base frame)"])
+        self.table.horizontalHeader().setStretchLastSection(True)
+        self.remove_button = QPushButton("Remove touch point")
+        self.touch_box = QWidget()
+        tl = QVBoxLayout(self.touch_box)
+        tl.setContentsMargins(0, 0, 0, 0)
+        tform = QFormLayout()
+        tform.addRow("View (board where it was)", self.view_combo)
+        tform.addRow("Board corner", self.corner_spin)
+        tl.addLayout(tform)
+        tl.addWidget(self.to_corner_button)
+        tl.addWidget(self.capture_button)
+        self.touch_list = QWidget()
+        trl = QVBoxLayout(self.touch_list)
+        trl.setContentsMargins(0, 0, 0, 0)
+        trl.addWidget(self.table, 1)
+        trl.addWidget(self.remove_button)
+        # hand-eye
+        self.sensor_view = ImageView()
+        self.sensor_view.setMinimumHeight(180)
+        self.pose_verdict_label = QLabel()
+        self.pose_verdict_label.setWordWrap(True)
+        self.spread_label = QLabel()
+        self.spread_label.setWordWrap(True)
+        self.next_pose_button = QPushButton("Next robot pose (simulated)")
+        self.capture_pose_button = QPushButton("Capture pose")
+        self.pose_table = QTableWidget(0, 3)
+        self.pose_table.setHorizontalHeaderLabels(
+            ["view", "flange x, y, z (mm, base frame)", "turned from the first (deg)"]
+        )
+        self.pose_table.horizontalHeader().setStretchLastSection(True)
+        self.delete_pose_button = QPushButton("Delete pose")
+        self.hand_eye_box = QWidget()
+        hl = QVBoxLayout(self.hand_eye_box)
+        hl.setContentsMargins(0, 0, 0, 0)
+        hl.addWidget(QLabel("3D sensor (intensity) with the board's corners"))
+        hl.addWidget(self.sensor_view, 1)
+        hl.addWidget(self.pose_verdict_label)
+        row = QHBoxLayout()
+        row.addWidget(self.next_pose_button)
+        row.addWidget(self.capture_pose_button)
+        hl.addLayout(row)
+        self.pose_list = QWidget()
+        hrl = QVBoxLayout(self.pose_list)
+        hrl.setContentsMargins(0, 0, 0, 0)
+        hrl.addWidget(self.pose_table, 1)
+        hrl.addWidget(self.spread_label)
+        hrl.addWidget(self.delete_pose_button)
         left = QVBoxLayout()
         left.addLayout(form)
         left.addLayout(jog)
-        left.addWidget(self.to_corner_button)
-        left.addWidget(self.capture_button)
+        left.addWidget(self.touch_box)
+        left.addWidget(self.hand_eye_box, 1)
         left.addWidget(self.status_label)
-        left.addStretch(1)
+        left.addStretch(0)
         right = QVBoxLayout()
-        right.addWidget(self.table, 1)
-        right.addWidget(self.remove_button)
-        lay = QHBoxLayout(self)
-        lay.addLayout(left, 1)
-        lay.addLayout(right, 1)
+        right.addWidget(self.touch_list, 1)
+        right.addWidget(self.pose_list, 1)
+        cols = QHBoxLayout()
+        cols.addLayout(left, 1)
+        cols.addLayout(right, 1)
+        top = QFormLayout()
+        top.addRow("Method", self.method_combo)
+        lay = QVBoxLayout(self)
+        lay.addLayout(top)
+        lay.addWidget(self.loaded_label)
+        lay.addLayout(cols, 1)
+        self.show_method(wizard.robot_method)
+
+    def method(self) -> str:
+        return str(self.method_combo.currentData())
+
+    def show_method(self, method: str) -> None:
+        """Show the controls of ``method`` (``"touch_points"`` or ``"hand_eye"``)."""
+        touch = method == TOUCH_POINTS
+        self.touch_box.setVisible(touch)
+        self.touch_list.setVisible(touch)
+        self.hand_eye_box.setVisible(not touch)
+        self.pose_list.setVisible(not touch)
 
     def set_probe(self, description: str, can_jog: bool, can_freedrive: bool, simulated: bool) -> None:
         """Show the controls the probe has: jog buttons, or Connect and Freedrive."""
@@ -311,6 +389,7 @@ class RobotPage(QWidget):
             b.setVisible(can_jog)
         self.form.setRowVisible(self.step_spin, can_jog)
         self.to_corner_button.setVisible(simulated)
+        self.next_pose_button.setVisible(simulated)
         self.connect_button.setVisible(not simulated)
         self.freedrive_button.setVisible(can_freedrive)
 
@@ -321,13 +400,30 @@ class RobotPage(QWidget):
         self.tool_label.style().unpolish(self.tool_label)
         self.tool_label.style().polish(self.tool_label)
 
+    def refresh_live(self) -> None:
+        """The 3D sensor's view of the board (hand-eye) and whether it may be captured."""
+        a = self.wizard.live
+        if a is None or a.frame.intensity is None:
+            return
+        b3 = a.board3d
+        corners = b3.detection.corners if b3 is not None and b3.detection is not None else None
+        gray = np.repeat(np.asarray(a.frame.intensity)[..., None], 3, axis=2)
+        self.sensor_view.set_image(image_with_corners(gray, corners, self.wizard.board.cols))
+        v = a.verdict
+        self.pose_verdict_label.setText("ready to capture" if v.accepted else f"refused: {v.reason}")
+        self.pose_verdict_label.setStyleSheet(f"color: {'#3c3' if v.accepted else '#e90'}")
+
     def refresh(self, tcp: tuple[float, float, float] | None, tool_ok: bool = True) -> None:
-        views = self.wizard.views_of(EXTRINSICS)
+        w = self.wizard
+        note = w.loaded_note(ROBOT)
+        self.loaded_label.setText(note)
+        self.loaded_label.setVisible(bool(note))
+        views = w.views_of(EXTRINSICS)
         if [self.view_combo.itemText(i) for i in range(self.view_combo.count())] != views:
             self.view_combo.clear()
             self.view_combo.addItems(views)
         self.tcp_label.setText("–" if tcp is None else ", ".join(f"{1000 * x:.2f}" for x in tcp) + " mm")
-        tps = self.wizard.session.touch_points
+        tps = w.session.touch_points
         self.table.setRowCount(len(tps))
         for r, t in enumerate(tps):
             for c, text in enumerate(
@@ -336,6 +432,24 @@ class RobotPage(QWidget):
                 self.table.setItem(r, c, QTableWidgetItem(text))
         self.table.resizeColumnsToContents()
         self.capture_button.setEnabled(bool(views) and tcp is not None and tool_ok)
+        poses = w.flange_poses()
+        first = next(iter(poses.values()), None)
+        self.pose_table.setRowCount(len(poses))
+        for r, (vid, pose) in enumerate(poses.items()):
+            turned = pose_angle_deg(first, pose) if first is not None else 0.0
+            for c, text in enumerate(
+                (vid, ", ".join(f"{1000 * x:.1f}" for x in pose.translation), f"{turned:.1f}")
+            ):
+                self.pose_table.setItem(r, c, QTableWidgetItem(text))
+        self.pose_table.resizeColumnsToContents()
+        a, b = w.hand_eye_spread_deg()
+        self.spread_label.setText(
+            f"{len(poses)} of {w.cfg.min_hand_eye_views} poses; turned {a:.0f} and {b:.0f} degrees about "
+            f"the two main axes (need {w.cfg.hand_eye_spread_deg:g})"
+        )
+        live_ok = w.live is not None and w.live.verdict.accepted
+        self.capture_pose_button.setEnabled(live_ok and tcp is not None and tool_ok)
+        self.delete_pose_button.setEnabled(bool(poses))
 
 
 class ResultsPage(QWidget):
@@ -527,8 +641,15 @@ class CalibrationWizardWidget(QWidget):
         rp.capture_button.clicked.connect(self.capture_tcp)
         rp.view_combo.currentTextChanged.connect(self._robot_view_changed)
         rp.remove_button.clicked.connect(self._remove_touch_point)
+        rp.method_combo.currentIndexChanged.connect(lambda _i: self.set_robot_method(rp.method()))
+        rp.next_pose_button.setEnabled(simulated)
+        rp.next_pose_button.clicked.connect(self.next_robot_pose)
+        rp.capture_pose_button.clicked.connect(self.capture_pose)
+        rp.delete_pose_button.clicked.connect(self._delete_pose)
+        if simulated and wizard.robot_method == HAND_EYE:
+            cell.mount_on_flange()
         self.results_page.compute_button.clicked.connect(self.compute)
-        self.board_page.load_button.clicked.connect(self.choose_intrinsics_file)
+        self.board_page.load_button.clicked.connect(self.choose_calibration_file)
         self.results_page.save_button.clicked.connect(self.save_calibration)
         bind(self, wizard.live_changed, self._on_live)
         bind(self, wizard.views_changed, self._on_views)
@@ -556,7 +677,11 @@ class CalibrationWizardWidget(QWidget):
             self.cell is not None
             and self.live
             and not self._closed
-            and (self.wizard.step == BOARD or self.wizard.step in CAPTURE)
+            and (
+                self.wizard.step == BOARD
+                or self.wizard.step in CAPTURE
+                or (self.wizard.step == ROBOT and self.wizard.robot_method == HAND_EYE)
+            )
         )
 
     def analyse_now(self) -> None:
@@ -596,6 +721,9 @@ class CalibrationWizardWidget(QWidget):
             self.board_page.refresh()
         elif self.wizard.step in CAPTURE:
             self.capture_pages[self.wizard.step].refresh_live()
+        elif self.wizard.step == ROBOT:
+            self.robot_page.refresh_live()
+            self._refresh_robot()
         self._refresh_nav()
 
     # -- actions ------------------------------------------------------------------------------
@@ -625,7 +753,8 @@ class CalibrationWizardWidget(QWidget):
 
     def keyPressEvent(self, event: QKeyEvent) -> None:  # noqa: N802 - Qt override
         move = KEY_MOVES.get(event.key())
-        if move is None or self.cell is None or self.wizard.step not in (BOARD, *CAPTURE):
+        hand_eye = self.wizard.step == ROBOT and self.wizard.robot_method == HAND_EYE
+        if move is None or self.cell is None or (self.wizard.step not in (BOARD, *CAPTURE) and not hand_eye):
             super().keyPressEvent(event)
             return
         cam = CAPTURE.get(self.wizard.step, "thermal")
@@ -781,6 +910,63 @@ class CalibrationWizardWidget(QWidget):
             (rp.corner_spin.value() + self.wizard.board.cols - 1) % self.wizard.board.n_corners
         )
 
+    # -- hand-eye: the board on the flange ------------------------------------------------------
+    def set_robot_method(self, method: str) -> None:
+        """Register the robot by touch points or hand-eye.
+
+        On the simulated cell the board is mounted on the flange for hand-eye and taken off
+        again for touch points.
+        """
+        self.wizard.set_robot_method(method)
+        rp = self.robot_page
+        if rp.method() != method:
+            rp.method_combo.blockSignals(True)
+            rp.method_combo.setCurrentIndex(ROBOT_METHODS.index(method))
+            rp.method_combo.blockSignals(False)
+        rp.show_method(method)
+        if self.cell is not None and self.probe is self.cell:
+            self.cell.mount_on_flange(method == HAND_EYE)
+            rp.status_label.setText(
+                "simulated: the board is on the flange; the robot carries it (keys and jog move both)"
+                if method == HAND_EYE
+                else ""
+            )
+        self._refresh_robot()
+        self._refresh_nav()
+        self.start_live()
+
+    def next_robot_pose(self) -> bool:
+        """Simulated: take the robot (and the board on its flange) to a new random pose."""
+        ok = self.cell is not None and self.cell.next_flange_pose()
+        if not ok:
+            self.robot_page.status_label.setText("no new pose keeps the board in the 3D sensor's view")
+        self._refresh_robot()
+        return ok
+
+    def capture_pose(self) -> None:
+        """Read the robot's pose and take the live 3D sensor view with it (hand-eye)."""
+        rp = self.robot_page
+        if self._real_probe() and self.update_tool():
+            rp.status_label.setText(f"not taken: {self._tool_problem}")
+            return
+        p = self.probe
+        if p is None or not p.is_connected:
+            rp.status_label.setText("no robot connected")
+            return
+        try:
+            pose = p.read_pose()
+        except Exception as exc:  # noqa: BLE001 - a protective stop, a lost connection: shown
+            rp.status_label.setText(str(exc))
+            return
+        v = self.wizard.capture_flange(pose)
+        rp.status_label.setText(v.reason if v.accepted else f"refused: {v.reason}")
+
+    def _delete_pose(self) -> None:
+        r = self.robot_page.pose_table.currentRow()
+        poses = list(self.wizard.flange_poses())
+        if 0 <= r < len(poses):
+            self.wizard.delete_view(poses[r])
+
     def _remove_touch_point(self) -> None:
         r = self.robot_page.table.currentRow()
         if 0 <= r < len(self.wizard.session.touch_points):
@@ -790,38 +976,45 @@ class CalibrationWizardWidget(QWidget):
         """Calibrate on a copy of the session, off the GUI thread."""
         self.results_page.state_label.setText("computing ...")
         self.results_page.compute_button.setEnabled(False)
-        session, fixed = self.wizard.session.copy(), self.wizard.fixed_cameras()
-        self._run(lambda p, c: session.compute(fixed=fixed), self._computed, self._compute_failed)
+        job = self.wizard.computation()
+        self._run(lambda p, c: job(), self._computed, self._compute_failed)
 
-    def choose_intrinsics_file(self) -> None:
-        """Ask for a calibration file and load its intrinsics (a dialog says why when it cannot)."""
+    def choose_calibration_file(self) -> None:
+        """Ask for an earlier calibration file and load it (a dialog says why when it cannot)."""
         from PySide6.QtWidgets import QFileDialog
 
         path, _ = QFileDialog.getOpenFileName(
             self,
-            "Load intrinsics from a calibration file",
+            "Load an earlier calibration",
             str(self.wizard.folder),
             "Calibration (*.yaml *.yml)",
         )
         if path:
-            self.load_intrinsics(path)
+            self.load_calibration(path)
 
-    def load_intrinsics(self, path: str | Path) -> bool:
-        """Load the intrinsics of ``path``; an unreadable or mismatched file is a dialog, nothing changes."""
+    def load_calibration(self, path: str | Path) -> bool:
+        """Load the intrinsics and robot registration of ``path``.
+
+        An unreadable or mismatched file is a dialog, and nothing changes.
+        """
         from thermoteach_app.errors import ThermoTeachError
 
         try:
-            names = self.wizard.load_intrinsics(path)
+            names = self.wizard.load_calibration(path)
         except (ThermoTeachError, OSError, ValueError) as exc:
             from PySide6.QtWidgets import QMessageBox
 
-            box = QMessageBox(QMessageBox.Icon.Warning, "Intrinsics not loaded", str(exc), parent=self)
-            box.setObjectName("loadIntrinsicsError")
+            box = QMessageBox(QMessageBox.Icon.Warning, "Calibration not loaded", str(exc), parent=self)
+            box.setObjectName("loadCalibrationError")
             box.open()
             self._error_box = box
             return False
         self.board_page.refresh_loaded()
-        self.blocker_label.setText(f"{', '.join(names)} intrinsics loaded: their steps can be skipped")
+        what = [f"{n} intrinsics" for n in names if n != "robot"] + (
+            ["robot registration"] if "robot" in names else []
+        )
+        self.blocker_label.setText(f"{', '.join(what)} loaded: their steps can be skipped")
+        self._refresh_robot()
         self._refresh_nav()
         return True
 
