@@ -6,7 +6,12 @@ cameras, and every view's board as a translucent rectangle with its outline (the
 captured in yellow). A gap in the pose set (no board near an image corner, all boards at one
 distance or one tilt) shows as empty space in a pyramid. Every actor is made once; a refresh
 replaces the arrays of its mesh (``copy_from``). 3D sensor frame, metres; the camera starts
-behind and above the sensor. A pyvistaqt ``QtInteractor``: it needs OpenGL (tests under Xvfb,
+behind and above the sensor.
+
+On the simulated cell the board itself is drawn where it is now (white) with a handle
+(pyvista's affine widget: arrows along the 3D sensor's axes move it, rings turn it about its
+centre); a drag ends in :meth:`PoseView3D.enable_board_handle`'s callback with the new pose,
+and the simulated sensors render the board there. A pyvistaqt ``QtInteractor``: it needs OpenGL (tests under Xvfb,
 ``gui3d``).
 """
 
@@ -20,10 +25,12 @@ from PySide6.QtWidgets import QLabel, QVBoxLayout, QWidget
 from pyvistaqt import QtInteractor
 
 from thermoteach_app.core.calibration.poses3d import PoseScene
+from thermoteach_app.core.geometry import Transform
 
 FRUSTUM_RGB = {"sensor": (235, 235, 240), "rgb": (80, 210, 110), "thermal": (250, 150, 50)}
 BOARD_RGB = (120, 160, 235)
 LATEST_RGB = (255, 220, 40)
+LIVE_RGB = (245, 245, 245)
 BACKGROUND = ("#3a3e48", "#202227")
 
 
@@ -75,11 +82,24 @@ class PoseView3D(QWidget):
         self.boards = _quads([])
         self.board_actor = p.add_mesh(self.boards, color=BOARD_RGB, opacity=0.25, name="boards")
         self.board_lines = _segments(np.zeros((0, 2, 3)))
-        self.board_line_actor = p.add_mesh(self.board_lines, color=BOARD_RGB, line_width=1, name="board-lines")
+        self.board_line_actor = p.add_mesh(
+            self.board_lines, color=BOARD_RGB, line_width=1, name="board-lines"
+        )
         self.latest = _segments(np.zeros((0, 2, 3)))
         self.latest_actor = p.add_mesh(self.latest, color=LATEST_RGB, line_width=3, name="latest")
-        for actor in (*self.frustum_actors.values(), self.board_actor, self.board_line_actor, self.latest_actor):
+        for actor in (
+            *self.frustum_actors.values(),
+            self.board_actor,
+            self.board_line_actor,
+            self.latest_actor,
+        ):
             actor.visibility = False
+        # the board where it is now (simulated cell), in its own frame, placed by its user matrix
+        self.live_board: pv.PolyData | None = None
+        self.live_actor: pv.Actor | None = None
+        self.handle = None
+        self._on_moved = None
+        self._live_pose: NDArray[np.float64] | None = None
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         layout.setSpacing(2)
@@ -115,6 +135,52 @@ class PoseView3D(QWidget):
             self._framed = key
         self.plotter.render()
 
+    def enable_board_handle(self, outline_board_m: NDArray[np.float64], on_moved) -> None:
+        """Draw the live board and let the mouse move it.
+
+        ``outline_board_m``: (4, 3) the board's outline in its own frame (m);
+        ``on_moved(T_sensor_board)`` is called with the new pose when a drag ends.
+        """
+        if self._closed or self.live_actor is not None:
+            return
+        self.live_board = _quads([np.asarray(outline_board_m, dtype=np.float64)])
+        self.live_actor = self.plotter.add_mesh(
+            self.live_board, color=LIVE_RGB, opacity=0.55, show_edges=True, line_width=2, name="live-board"
+        )
+        self.live_actor.visibility = False
+        self._on_moved = on_moved
+
+    def show_live_board(self, T_sensor_board: Transform) -> None:  # noqa: N803
+        """Put the live board at ``T_sensor_board`` (the handle follows it, unless it is being dragged)."""
+        if self._closed or self.live_actor is None:
+            return
+        m = np.asarray(T_sensor_board.matrix, dtype=np.float64)
+        if self._live_pose is not None and np.array_equal(m, self._live_pose):
+            return
+        self._live_pose = m.copy()
+        self.live_actor.user_matrix = m
+        self.live_actor.visibility = True
+        self._place_handle()
+        self.plotter.render()
+
+    def _place_handle(self) -> None:
+        """(Re)make the affine widget at the live board's centre (its state holds the pose it started from)."""
+        if self.handle is not None:
+            self.handle.remove()
+        centre = self._live_pose[:3, :3] @ self.live_board.points.mean(axis=0) + self._live_pose[:3, 3]
+        self.handle = self.plotter.add_affine_transform_widget(
+            self.live_actor, origin=tuple(centre), scale=0.6, release_callback=self.board_released
+        )
+
+    def board_released(self, user_matrix: NDArray[np.float64]) -> None:
+        """A drag of the handle ended: the new pose goes to the callback, the handle moves with the board."""
+        m = np.array(user_matrix, dtype=np.float64)
+        self._live_pose = m.copy()
+        self._place_handle()
+        if self._on_moved is not None:
+            self._on_moved(Transform(m, "board", "sensor"))
+        self.plotter.render()
+
     def reset_camera(self) -> None:
         """From behind, above and beside the 3D sensor, the whole scene in view (y down in the sensor frame).
 
@@ -147,4 +213,7 @@ class PoseView3D(QWidget):
         """Release the render window (call before the widget goes)."""
         if not self._closed:
             self._closed = True
+            if self.handle is not None:
+                self.handle.remove()
+                self.handle = None
             self.plotter.close()

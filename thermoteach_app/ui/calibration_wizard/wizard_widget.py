@@ -80,7 +80,10 @@ KEY_MOVES: dict[int, tuple[tuple[float, float, float], tuple[float, float, float
 }
 #: The real arm's TCP position is read this often while the robot step is shown (ms).
 TCP_POLL_MS = 200
-KEY_HELP = "Simulated board: arrows move, Page Up/Down nearer/farther, W/S A/D tilt, Q/E roll."
+KEY_HELP = (
+    "Simulated board: arrows move, Page Up/Down nearer/farther, W/S A/D tilt, Q/E roll; "
+    "or drag the white board's arrows and rings in the 3D view."
+)
 
 
 def _thumb(image, size: int = 72) -> QIcon:
@@ -607,6 +610,8 @@ class CalibrationWizardWidget(QWidget):
             self.pose_view.setMinimumWidth(320)
             self.pose_view.setMaximumWidth(420)
             lay.addWidget(self.pose_view)
+            if cell is not None:  # the simulated board, moved by the mouse in the 3D view
+                self.pose_view.enable_board_handle(wizard.board.outline_m(), self.board_dragged)
         self._timer = QTimer(self)
         self._timer.setSingleShot(True)
         self._timer.setInterval(LIVE_INTERVAL_MS)
@@ -716,7 +721,20 @@ class CalibrationWizardWidget(QWidget):
         if self._live_wanted():
             self._timer.start()
 
+    def board_dragged(self, T_sensor_board: Any) -> None:  # noqa: N803
+        """The board's handle in the 3D view was dragged: the simulated board goes there."""
+        if self.cell is None:
+            return
+        self.cell.T_sensor_board = T_sensor_board
+        self._refresh_robot()
+        self.start_live()
+
+    def _show_live_board(self) -> None:
+        if self.pose_view is not None and self.cell is not None and not self._closed:
+            self.pose_view.show_live_board(self.cell.T_sensor_board)
+
     def _on_live(self) -> None:
+        self._show_live_board()
         if self.wizard.step == BOARD:
             self.board_page.refresh()
         elif self.wizard.step in CAPTURE:
@@ -759,6 +777,7 @@ class CalibrationWizardWidget(QWidget):
             return
         cam = CAPTURE.get(self.wizard.step, "thermal")
         self.cell.move(cam, *move)
+        self._show_live_board()
 
     def _delete_selected(self, page: CapturePage) -> None:
         item = page.view_list.currentItem()
@@ -826,6 +845,10 @@ class CalibrationWizardWidget(QWidget):
                     + f" mm; {said}"
                 )
             problem = tcp_problem(active, stated)
+        if self.wizard.robot_method == HAND_EYE:
+            # the board's mount is fitted relative to whatever TCP is active: any fixed one works
+            problem = ""
+            text = "hand-eye: the board's mount is fitted relative to the active TCP (keep it fixed over the poses)"
         self._tool_problem = problem
         self.robot_page.set_tool(text, problem)
         return problem
@@ -924,6 +947,7 @@ class CalibrationWizardWidget(QWidget):
             rp.method_combo.setCurrentIndex(ROBOT_METHODS.index(method))
             rp.method_combo.blockSignals(False)
         rp.show_method(method)
+        self.update_tool()
         if self.cell is not None and self.probe is self.cell:
             self.cell.mount_on_flange(method == HAND_EYE)
             rp.status_label.setText(
