@@ -71,12 +71,12 @@ def cell_line_world(n=15, shift=(0.0, 0.0, 0.0)):
     return np.column_stack([-0.075 + 0.15 * t, np.zeros(n), np.full(n, 0.01)]) + np.asarray(shift)
 
 
-def write_cell_contact(tmp_path, world, name="contact_path.json"):
+def write_cell_contact(tmp_path, world, name="contact_path.json", times=None):
     layout, rig = CellLayout(), default_rig(depth_scale=0.1, rgb_scale=0.1)
     T_sensor_world = layout.T_world_sensor.inverse()  # noqa: N806
     n = len(world)
     cp = ContactPath(
-        times_s=np.arange(n) * 0.2,
+        times_s=np.arange(n) * 0.2 if times is None else times,
         positions_sensor_m=T_sensor_world.apply(world),
         normals_sensor=T_sensor_world.apply_vectors(np.tile([0.0, 0.0, 1.0], (n, 1))),
         confidence=np.full(n, 0.9),
@@ -457,3 +457,18 @@ def test_a_closed_stdout_pipe_ends_quietly(tmp_path):
     _, err = proc.communicate(timeout=120)
     assert b"Traceback" not in err and b"BrokenPipeError" not in err
     assert proc.returncode in (0, 141)
+
+
+def test_check_says_where_the_tool_lifts_off(tmp_path, capsys):
+    """Two strokes: the note names the frames either side of the lift and the gap, so that a
+    lift the finger never made (points lost by the estimator) is seen before the robot runs."""
+    back = cell_line_world(15, shift=(0.0, 0.04, 0.0))[::-1]  # lifted 1.4 s, back along a line 40 mm over
+    world = np.vstack([cell_line_world(15), back])
+    times = np.concatenate([np.arange(15) * 0.2, 2.8 + 1.4 + np.arange(15) * 0.2])
+    f = write_cell_contact(tmp_path, world, times=times)
+    assert main(["check", str(f), "--robot", "ur5e"]) == 0
+    err = capsys.readouterr().err
+    assert (
+        "note: 2 strokes: the tool lifts off and approaches again after frame 28, before frame 30 "
+        "(1.40 s, 40.0 mm without a contact point) (check that the finger was lifted there)"
+    ) in err, err

@@ -26,6 +26,7 @@ from thermoteach_app.core.robot.checks import DEFAULT_CHECKS
 from thermoteach_app.core.robot.kinematics import UR_MODELS
 from thermoteach_app.core.robot.path import RobotPath
 from thermoteach_app.core.robot.planner import DEFAULT_PLAN, PlanConfig
+from thermoteach_app.core.robot.segments import describe_lift
 from thermoteach_app.core.robot.timing import RobotLimits
 
 EXIT_CHECK_FAILED = 1
@@ -200,7 +201,13 @@ def _load(args: argparse.Namespace) -> tuple[RobotPath, RobotLimits]:
             file=sys.stderr,
         )
     if path.source.get("strokes", 1) > 1:
-        print(f"note: {path.source['strokes']} strokes (lift-offs between them)", file=sys.stderr)
+        lifts = path.source.get("lifts") or []
+        where = "; ".join(describe_lift(lift) for lift in lifts[:5]) + ("; ..." if len(lifts) > 5 else "")
+        print(
+            f"note: {path.source['strokes']} strokes: the tool lifts off and approaches again {where or 'between them'}"
+            " (check that the finger was lifted there)",
+            file=sys.stderr,
+        )
     return path, limits
 
 

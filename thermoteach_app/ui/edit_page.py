@@ -37,6 +37,7 @@ from PySide6.QtWidgets import (
 from thermoteach_app.core.estimator.reasons import trace_fallback_note
 from thermoteach_app.core.path_edit import DEFAULT_STEP_M, PathEditSession
 from thermoteach_app.core.robot.errors import PathEditError
+from thermoteach_app.core.robot.segments import describe_lift
 from thermoteach_app.core.robot.timing import DEFAULT_LIMITS, RobotLimits
 from thermoteach_app.core.teach_processing import EditModel
 from thermoteach_app.ui.binding import bind, unbind
@@ -80,6 +81,8 @@ def summary_lines(model: EditModel, edit: PathEditSession | None = None) -> list
         f"Robot path: {len(rp)} waypoints for a {rp.model.name.upper()}, {src.get('strokes', 1)} stroke(s), "
         f"{outliers} outlier(s) left out{edited}"
     )
+    for lift in (src.get("lifts") or [])[:3]:
+        lines.append(f"Lift-off {describe_lift(lift)}: was the finger lifted there?")
     report = edit.report if edit is not None else r.report
     if report is not None:
         if report.ok:

@@ -169,6 +169,11 @@ def test_a_lift_off_plans_two_strokes_and_outliers_are_kept_in_the_provenance():
     assert runs == [0, 1, 2, 0, 1, 2]
     assert path.source["strokes"] == 2
     assert [(o["frame_index"], o["reason"]) for o in path.source["outliers"]] == [(15, "jump")]
+    # where the tool lifts: between the contact points of frames 29 and 30 (the frames start at 10)
+    (lift,) = path.source["lifts"]
+    assert (lift["after_frame"], lift["before_frame"]) == (29, 30)
+    assert lift["gap_s"] == pytest.approx(t2[0] - t1[-1])
+    assert lift["gap_m"] == pytest.approx(float(np.linalg.norm(p2[0] - p1[-1])))
     # the transfer stays above the part: nothing is drawn straight through the gap
     first_retreat_end = np.flatnonzero(k == 2)[np.argmax(np.diff(np.flatnonzero(k == 2)) > 1)]
     second_contact = np.flatnonzero(k == 1)[np.argmax(np.diff(np.flatnonzero(k == 1)) > 1) + 1]

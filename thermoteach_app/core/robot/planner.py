@@ -339,7 +339,9 @@ def plan_robot_path(
     -------
     The :class:`RobotPath`. ``source`` gains ``outliers`` (one entry per removed point: index,
     frame, time, sensor-frame position, reason), ``normals_replaced`` (frame and time of each
-    point whose normal was replaced by its neighbours'), ``strokes`` (the number of strokes) and
+    point whose normal was replaced by its neighbours'), ``strokes`` (the number of strokes),
+    ``lifts`` (per lift-off between two strokes: the frames of the contact points before and
+    after it, the time and the distance between them), and
     ``contact_points_base_m`` / ``contact_strokes`` (the kept contact points in the base frame
     and the stroke of each), which the ``off_surface`` check compares the path with.
     """
@@ -397,6 +399,16 @@ def plan_robot_path(
     src["outliers"] = outliers
     src["normals_replaced"] = normals_replaced
     src["strokes"] = len(strokes)
+    kept_frames = frames[keep]
+    src["lifts"] = [
+        {
+            "after_frame": int(kept_frames[a[-1]]),
+            "before_frame": int(kept_frames[b[0]]),
+            "gap_s": None if t is None else float(t[b[0]] - t[a[-1]]),
+            "gap_m": float(np.linalg.norm(p[b[0]] - p[a[-1]])),
+        }
+        for a, b in zip(strokes[:-1], strokes[1:], strict=True)
+    ]
     src["contact_points_base_m"] = p.tolist()
     src["contact_strokes"] = np.concatenate([np.full(len(ix), k) for k, ix in enumerate(strokes)]).tolist()
     return RobotPath(

@@ -57,6 +57,18 @@ def split_segments(
     return [np.arange(a, b) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
 
 
+def describe_lift(lift: dict) -> str:
+    """A lift-off of the planner's ``source["lifts"]`` in words, for the technician.
+
+    "after frame 12, before frame 18 (0.60 s, 30.2 mm without a contact point)".
+    """
+    gap = f"{lift['gap_s']:.2f} s, " if lift.get("gap_s") is not None else ""
+    return (
+        f"after frame {lift['after_frame']}, before frame {lift['before_frame']} "
+        f"({gap}{1000 * lift['gap_m']:.1f} mm without a contact point)"
+    )
+
+
 @dataclass(frozen=True)
 class MergedPoints:
     """Points after :func:`merge_stalls`.
