@@ -200,6 +200,10 @@ def main() -> None:
         r0 = rss_mb()
         t_frame = timed(lambda: m.segment(cloud), args.repeats)
         t_100k = timed(lambda: m.predict(sub, amb), args.repeats)
+        m.fold_batch_norms = False  # the same network with its batch norms as trained
+        m.segment(cloud)
+        t_unfolded = timed(lambda: m.segment(cloud), args.repeats)
+        m.fold_batch_norms = True
         r1 = rss_mb()
         paper = SegmentationModel(
             RandLANet(RandLANetConfig.paper()), "xyzrgbt", inference=InferenceConfig(roi=False)
@@ -212,6 +216,10 @@ def main() -> None:
         print(f"\n4. speed on one full-resolution frame ({len(cloud)} points), median of {args.repeats}")
         print(f"shipped network, two passes (coarse + ROI), whole frame: {t_frame}")
         print(f"shipped network, one pass on 100k points:               {t_100k}")
+        print(
+            f"shipped network, two passes, batch norms not folded:    {t_unfolded} "
+            f"(folded / not folded CPU x{t_frame.cpu / t_unfolded.cpu:.2f})"
+        )
         print(f"paper-sized RandLA-Net, one pass on the same 100k:      {t_paper}")
         print(f"classical segmentation, whole frame:                    {t_classical}")
         n = len(cloud) / 1e5

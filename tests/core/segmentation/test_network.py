@@ -184,3 +184,32 @@ def test_training_frames_include_a_touch_down():
         times = idx / cell.frame_rate_hz
         near = [any(-0.1 <= t - a <= 0.5 for a in starts) for t in times]
         assert any(near), (seed, times, starts)
+
+
+def test_folding_the_batch_norms_keeps_the_logits():
+    """The inference copy (batch norms folded into the linear maps) gives the trained network's
+    logits in evaluation mode, to float rounding; the trained network is left as it was."""
+    from thermoteach_app.core.segmentation.network.model import fold_batch_norm
+
+    torch.manual_seed(0)
+    net = RandLANet(TINY)
+    # batch statistics and affine parameters away from their initial values
+    for m in net.modules():
+        if isinstance(m, torch.nn.BatchNorm1d):
+            m.running_mean.uniform_(-1, 1)
+            m.running_var.uniform_(0.5, 2)
+            m.weight.data.uniform_(0.5, 1.5)
+            m.bias.data.uniform_(-0.5, 0.5)
+    net.eval()
+    rng = np.random.default_rng(1)
+    xyz = rng.uniform(0, 1, (600, 3)).astype(np.float32)
+    pyr = build_pyramid(xyz, len(TINY.widths), TINY.k, TINY.ratio, rng)
+    xs, ne, po, up = to_tensors([pyr])
+    feats = torch.from_numpy(rng.normal(size=(1, 600, TINY.in_features)).astype(np.float32))
+    folded = fold_batch_norm(net)
+    with torch.inference_mode():
+        ref, got = net(feats, xs, ne, po, up), folded(feats, xs, ne, po, up)
+    assert not any(isinstance(m, torch.nn.BatchNorm1d) for m in folded.modules())
+    assert any(isinstance(m, torch.nn.BatchNorm1d) for m in net.modules())
+    torch.testing.assert_close(got, ref, rtol=1e-4, atol=1e-4)
+    assert float((got - ref).abs().max()) < 1e-4 * float(ref.abs().max()) + 1e-5

@@ -29,7 +29,7 @@ from thermoteach_app.core.segmentation.network.features import (
     point_features,
 )
 from thermoteach_app.core.segmentation.network.graph import build_pyramid, to_tensors
-from thermoteach_app.core.segmentation.network.model import RandLANet, RandLANetConfig
+from thermoteach_app.core.segmentation.network.model import RandLANet, RandLANetConfig, fold_batch_norm
 from thermoteach_app.core.segmentation.network.sampling import box_mask, voxel_sample
 from thermoteach_app.core.segmentation.network.weights import SHIPPED_WEIGHTS, WeightsError, read_weights
 
@@ -88,6 +88,9 @@ class SegmentationModel:
             inference = InferenceConfig(**self.metadata["inference"])
         self.inference = inference or InferenceConfig()
         self.net = net.eval()
+        #: predict with the batch norms folded into the linear maps (False: the trained graph as it is)
+        self.fold_batch_norms = True
+        self._folded: RandLANet | None = None
         self.device = "cpu"
         self.to(device)
 
@@ -98,7 +101,25 @@ class SegmentationModel:
         dev = "cuda" if str(device).startswith("cuda") and torch.cuda.is_available() else "cpu"
         self.net.to(dev)
         self.device = dev
+        self._folded = None
         return self
+
+    def weights_changed(self) -> None:
+        """``net``'s weights were changed: the folded copy is made again at the next prediction."""
+        self._folded = None
+
+    def inference_net(self) -> RandLANet:
+        """The network with its batch norms folded (:func:`~.model.fold_batch_norm`), made on first use.
+
+        Made again after :meth:`to` and :meth:`weights_changed` (call it when ``net`` was
+        trained further after a prediction, as the training's validation does).
+        """
+        if not self.fold_batch_norms:
+            return self.net
+        if self._folded is None:
+            self._folded = fold_batch_norm(self.net).to(self.device)  # type: ignore[assignment]
+        assert self._folded is not None
+        return self._folded
 
     @classmethod
     def load(cls, path: str | Path, *, features: str | None = None, device: str = "cpu") -> SegmentationModel:
@@ -142,7 +163,7 @@ class SegmentationModel:
         xs, ne, po, up = to_tensors([pyr], self.device)
         f = torch.from_numpy(feats[pyr.order][None]).to(self.device)
         with torch.inference_mode():
-            logits = self.net(f, xs, ne, po, up)
+            logits = self.inference_net()(f, xs, ne, po, up)
         pred = logits[0].argmax(dim=1).cpu().numpy().astype(np.int8)
         out = np.empty(len(cloud), np.int8)
         out[pyr.order] = pred

@@ -119,6 +119,9 @@ class SharedMLP(nn.Module):
         self.activation = activation
 
     def forward(self, x: Tensor) -> Tensor:
+        if isinstance(self.norm, nn.Identity):  # folded into the linear map (fold_batch_norm)
+            y = self.linear(x)
+            return functional.leaky_relu(y, 0.2) if self.activation else y
         shape = x.shape
         y = self.norm(self.linear(x).reshape(-1, self.linear.out_features))
         if self.activation:
@@ -195,6 +198,29 @@ class DilatedResidualBlock(nn.Module):
         rel = relative_position_encoding(xyz, idx)
         f = self.mlp2(self.lfa(self.mlp1(x), rel, idx))
         return functional.leaky_relu(f + self.shortcut(x), 0.2)
+
+
+def fold_batch_norm(net: nn.Module) -> nn.Module:
+    """A copy of ``net`` for inference, every batch norm folded into the linear map before it.
+
+    In evaluation mode a batch norm is an affine map per channel: ``y = (W x + b - mean) g /
+    sqrt(var + eps) + beta``; torch's ``fuse_linear_bn_eval`` writes it as one linear map,
+    which saves the norm's pass over every (B, N, K, C) tensor and the reshape around it. The
+    copy computes the same logits (to float rounding) and must not be trained; ``net`` is
+    left as it is.
+    """
+    import copy
+
+    from torch.nn.utils.fusion import fuse_linear_bn_eval
+
+    out = copy.deepcopy(net).eval()
+    for m in out.modules():
+        if isinstance(m, SharedMLP) and isinstance(m.norm, nn.BatchNorm1d):
+            m.linear = fuse_linear_bn_eval(m.linear, m.norm)
+            m.norm = nn.Identity()
+    for p in out.parameters():
+        p.requires_grad_(False)
+    return out
 
 
 def random_sample_pool(x: Tensor, pool_idx: Tensor) -> Tensor:

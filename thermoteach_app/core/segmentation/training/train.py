@@ -111,6 +111,7 @@ def evaluate(model: SegmentationModel, sets: Sequence[PointSet]) -> dict[str, An
     """Per-class IoU and mIoU of ``model.predict`` over whole point sets (pooled over all points)."""
     inter = np.zeros(3)
     union = np.zeros(3)
+    model.weights_changed()  # trained since the last evaluation
     for s in sets:
         pred = model.predict(s.cloud(), s.ambient_c)
         for c in range(3):
