@@ -14,6 +14,7 @@ from tests.core.sensors.real_fakes import (
 from thermoteach_app.core.devices import (
     DeviceConfig,
     load_device_config,
+    open_calibration_source,
     open_robot,
     open_sensor,
 )
@@ -186,7 +187,7 @@ def test_uvc_source_defaults_to_centikelvin(tmp_path):
         ("[sensor.simulated]\nseed = true\n", "sensor.simulated.seed", "must be int"),
         ('[sensor]\nbackend = "replay"\n', "sensor.replay.path", "missing"),
         ('[sensor.replay]\npath = "r"\nloop = "yes"\n', "sensor.replay.loop", "must be bool"),
-        ('[sensor]\nbackend = "realsense-thermal"\n', "sensor.realsense-thermal.calibration", "missing"),
+        ('[sensor]\nbackend = "realsense-thermal"\n', "sensor.realsense-thermal.thermal.cti", "missing"),
         (
             '[sensor.realsense-thermal]\ncalibration = "r.yaml"\nmax_skew_s = 0\n[sensor.realsense-thermal.thermal]\ncti = "x"\n',
             "sensor.realsense-thermal.max_skew_s",
@@ -274,3 +275,49 @@ def test_the_robot_tcp_is_six_finite_numbers(tmp_path):
         f.write_text(f"[robot]\ntcp = {bad}\n")
         with pytest.raises(InputFileError, match="robot.tcp"):
             load_device_config(f)
+
+
+def test_the_guided_calibration_streams_the_real_head_without_a_rig_file(tmp_path):
+    """No calibration file yet (the first calibration): the head cannot fuse and says why, but the
+    calibration source streams each camera's own image, the RealSense's infrared with its depth
+    (emitter off), and knows the image sizes and the 3D sensor's factory model."""
+    import numpy as np
+
+    from tests.core.sensors.real_fakes import THERMAL_WH, colour_image, infrared_image
+    from thermoteach_app.core.sensors.real import DeviceError
+
+    text = REAL.replace('calibration = "rig.yaml"\n', "")
+    assert (
+        "calibration"
+        not in text.split("[sensor.realsense-thermal.thermal]")[0].split("[sensor.realsense-thermal]")[1]
+    )
+    cfg = load_device_config(write(tmp_path, text))
+    assert cfg.sensor.realsense_thermal.calibration is None
+    with pytest.raises(DeviceError, match="no calibration file.*guided calibration"):
+        open_sensor(cfg, realsense_module=FakeRealSense(lambda k: 1000.0 + k * 33.3))
+    log: list = []
+    rs = FakeRealSense(lambda k: 1000.0 + k * 1000 / 30, log=log)
+    harv = FakeHarvester(range(20), lambda j: 1.0 + j / 60, lambda j: 1.0 + j / 60, FakeClock(), log=log)
+    src = open_calibration_source(cfg, realsense_module=rs, harvester_factory=harv)
+    assert not src.connected and log == []  # made, not connected (the app connects it off the GUI thread)
+    src.connect()
+    try:
+        assert ("enable_stream", "infrared", 1, *DEPTH_WH, "y8", 30) in log
+        assert ("set_option", "emitter_enabled", 0) in log
+        assert src.image_size("rgb") == COLOUR_WH and src.image_size("thermal") == THERMAL_WH
+        assert (src.depth_camera.width, src.depth_camera.height) == DEPTH_WH
+        f = src.render()
+        k = rs.served - 1
+        np.testing.assert_array_equal(f.intensity, infrared_image(k))
+        np.testing.assert_array_equal(f.rgb, colour_image(k))
+        assert f.depth_m.shape == DEPTH_WH[::-1] and f.thermal_c.shape == THERMAL_WH[::-1]
+    finally:
+        src.close()
+    assert ("stop",) in log and not src.connected
+    # a recording is no calibration source
+    replay = load_device_config(
+        write(tmp_path, '[sensor]\nbackend = "replay"\n[sensor.replay]\npath = "r"\n')
+    )
+    with pytest.raises(ValueError, match="needs live cameras"):
+        open_calibration_source(replay)
+    assert open_calibration_source(DeviceConfig()) is None  # the simulated cell: the wizard's own

@@ -379,3 +379,80 @@ def test_hand_eye_with_the_board_on_the_simulated_flange(qtbot, tmp_path):
         and w.blocker_label.text() == "Next is disabled: 0 of 8 touch points"
     )
     w.close_workers()
+
+
+def test_the_calibrate_page_runs_the_wizard_on_the_real_head(qtbot, tmp_path):
+    """With a real head configured: the live view lets go of the cameras, the head connects off
+    the GUI thread, the wizard takes its cameras' sizes and the 3D sensor's factory model, and
+    its live frames are the head's (SDKs faked: a uniform scene, so the heating check says
+    NO-GO); closing the wizard closes the cameras. A head that does not connect is a dialog."""
+    from PySide6.QtWidgets import QMessageBox
+
+    from tests.core.sensors.real_fakes import (
+        COLOUR_WH,
+        DEPTH_WH,
+        THERMAL_WH,
+        FakeClock,
+        FakeHarvester,
+        FakeRealSense,
+    )
+    from thermoteach_app.core.calibration.real_source import RealCalibrationSource
+    from thermoteach_app.core.cell_status import CellStatus
+    from thermoteach_app.core.sensors.real import GigEThermalCamera, RealSenseCamera
+    from thermoteach_app.ui.calibrate_page import CalibratePage
+
+    log: list = []
+
+    def factory():
+        rs = FakeRealSense(lambda k: 1000.0 + k * 1000 / 30, log=log)
+        harv = FakeHarvester(
+            range(10_000), lambda j: 1.0 + j / 60, lambda j: 1.0 + j / 60, FakeClock(), log=log
+        )
+        cam = RealSenseCamera(depth_size=DEPTH_WH, colour_size=COLOUR_WH, rs_module=rs, infrared=True)
+        return RealCalibrationSource(cam, GigEThermalCamera("p.cti", harvester_factory=harv))
+
+    released = []
+    page = CalibratePage(
+        CellStatus(),
+        wizard_folder=tmp_path / "calib",
+        release_sensor=lambda: released.append(1),
+        calibration_source_factory=factory,
+    )
+    qtbot.addWidget(page)
+    page.show()
+    assert page.start_button.text().endswith("(real sensor head)")
+    assert page.start_wizard() is None and released == [1]
+    qtbot.waitUntil(lambda: page.wizard_widget is not None, timeout=20_000)
+    w = page.wizard_widget
+    wizard = w.wizard
+    assert w.cell is None and isinstance(w.source, RealCalibrationSource)
+    assert (wizard.session.depth_camera.width, wizard.session.depth_camera.height) == DEPTH_WH
+    assert (wizard.nominal["rgb"].width, wizard.nominal["thermal"].width) == (COLOUR_WH[0], THERMAL_WH[0])
+    assert not w.capture_pages[RGB_STEP].suggest_button.isEnabled()  # nothing to move the board
+    qtbot.waitUntil(lambda: wizard.live is not None, timeout=20_000)
+    assert wizard.live.frame.intensity.shape == DEPTH_WH[::-1]
+    assert w.board_page.contrast_label.text().startswith("NO-GO")
+    w.close_workers()
+    assert ("stop",) in log and not w.source.connected
+
+    def broken():
+        cam = RealSenseCamera(rs_module=FakeRealSense(lambda k: 0.0), infrared=True)
+
+        class Dead:
+            def connect(self):
+                raise OSError("no thermal camera on the network")
+
+            def close(self):
+                pass
+
+        return RealCalibrationSource(cam, Dead())
+
+    other = CalibratePage(CellStatus(), wizard_folder=tmp_path / "c2", calibration_source_factory=broken)
+    qtbot.addWidget(other)
+    other.show()
+    assert other.start_wizard() is None
+    qtbot.waitUntil(lambda: other.findChild(QMessageBox, "wizardSourceError") is not None, timeout=20_000)
+    box = other.findChild(QMessageBox, "wizardSourceError")
+    assert "no thermal camera on the network" in box.text() and other.wizard_widget is None
+    assert other.start_button.isEnabled()
+    box.close()

@@ -15,7 +15,7 @@ Schema (every key optional; no file at all means the simulated cell and the simu
     realtime = false
 
     [sensor.realsense-thermal]
-    calibration = "rig.yaml"         # required: fusion needs the thermal camera's pose
+    calibration = "rig.yaml"         # needed to fuse (the thermal camera's pose); not for the guided calibration
     serial = ""                      # RealSense serial; "" = first found
     depth_width = 848
     depth_height = 480
@@ -110,7 +110,7 @@ class RealSenseThermalConfig:
     30 Hz, and a 10 ms skew limit (below half the 30 Hz interval, above the A35's 60 Hz jitter).
     """
 
-    calibration: Path
+    calibration: Path | None
     serial: str | None = None
     depth_size: tuple[int, int] = (848, 480)
     colour_size: tuple[int, int] = (1280, 720)
@@ -279,9 +279,9 @@ def _thermal(path: Path, data: Any) -> ThermalConfig:
 
 def _realsense_thermal(path: Path, data: Any) -> RealSenseThermalConfig:
     sec = _Section(path, "sensor.realsense-thermal", data)
-    calib = sec.get("calibration", (str,), what=" (the rig calibration file: see docs/calibration.md)")
+    calib = sec.get("calibration", (str,), "", what=" (the rig calibration file: see docs/calibration.md)")
     cfg = RealSenseThermalConfig(
-        calibration=_resolve(path.parent, calib),
+        calibration=_resolve(path.parent, calib) if calib else None,
         serial=sec.get("serial", (str,), "") or None,
         depth_size=(sec.size("depth_width", 848), sec.size("depth_height", 480)),
         colour_size=(sec.size("colour_width", 1280), sec.size("colour_height", 720)),
@@ -396,16 +396,40 @@ def open_sensor(
 
         assert cfg.replay is not None
         return ReplaySensor(cfg.replay.path, loop=cfg.replay.loop, realtime=cfg.replay.realtime)
+    from thermoteach_app.core.sensors.real import RealSensorHead
+
+    real = cfg.realsense_thermal
+    assert real is not None
+    if real.calibration is None:
+        from thermoteach_app.core.sensors.real import DeviceError
+
+        raise DeviceError(
+            "[sensor.realsense-thermal] has no calibration file: the fusion needs the thermal camera's "
+            'pose; run the guided calibration (Calibrate > Guided calibration) and set calibration = "FILE"'
+        )
+    depth_colour, thermal = _real_cameras(real, False, realsense_module, harvester_factory, capture_factory)
+    head = RealSensorHead(
+        depth_colour, thermal, real.calibration, max_skew_s=real.max_skew_s, timeout_s=real.timeout_s
+    )
+    head.connect()
+    return head
+
+
+def _real_cameras(
+    real: RealSenseThermalConfig,
+    infrared: bool,
+    realsense_module: Any,
+    harvester_factory: Callable[[], Any] | None,
+    capture_factory: Callable[[int | str, int], Any] | None,
+) -> tuple[Any, Any]:
+    """The RealSense and the thermal camera of ``[sensor.realsense-thermal]`` (not connected)."""
     from thermoteach_app.core.sensors.real import (
         GigEThermalCamera,
         RealSenseCamera,
-        RealSensorHead,
         ThermalCamera,
         UvcThermalCamera,
     )
 
-    real = cfg.realsense_thermal
-    assert real is not None
     th = real.thermal
     thermal: ThermalCamera
     if th.source == "gige":
@@ -432,12 +456,43 @@ def open_sensor(
         colour_size=real.colour_size,
         fps=real.fps,
         rs_module=realsense_module,
+        infrared=infrared,
     )
-    head = RealSensorHead(
-        depth_colour, thermal, real.calibration, max_skew_s=real.max_skew_s, timeout_s=real.timeout_s
-    )
-    head.connect()
-    return head
+    return depth_colour, thermal
+
+
+def open_calibration_source(
+    config: DeviceConfig | None = None,
+    *,
+    realsense_module: Any = None,
+    harvester_factory: Callable[[], Any] | None = None,
+    capture_factory: Callable[[int | str, int], Any] | None = None,
+) -> Any:
+    """The guided calibration's live source for the configured sensor, not yet connected.
+
+    ``realsense-thermal``: a :class:`~thermoteach_app.core.calibration.real_source.RealCalibrationSource`
+    over the same cameras as :func:`open_sensor` (the RealSense with its infrared image);
+    ``simulated``: None (the wizard's simulated calibration cell stands in).
+
+    Raises
+    ------
+    ValueError
+        ``replay``: a recording holds no views of the board to calibrate from.
+    """
+    cfg = (config or DeviceConfig()).sensor
+    if cfg.backend == "simulated":
+        return None
+    if cfg.backend == "replay":
+        raise ValueError(
+            'the guided calibration needs live cameras: [sensor] backend is "replay" (a recording); '
+            'use "realsense-thermal", or the simulated cell'
+        )
+    from thermoteach_app.core.calibration.real_source import RealCalibrationSource
+
+    real = cfg.realsense_thermal
+    assert real is not None
+    depth_colour, thermal = _real_cameras(real, True, realsense_module, harvester_factory, capture_factory)
+    return RealCalibrationSource(depth_colour, thermal, timeout_s=real.timeout_s)
 
 
 def open_robot(

@@ -3,13 +3,16 @@
 The "Current calibration" tab is a view over :class:`~thermoteach_app.core.cell_status.CellStatus`:
 the calibration file, its date and age, the RMS of each camera, its other figures, or "none"
 with what stands in. The "Guided calibration" tab holds the wizard
-(:mod:`thermoteach_app.ui.calibration_wizard`) on the simulated cell; a saved result becomes
-the current calibration.
+(:mod:`thermoteach_app.ui.calibration_wizard`): on the simulated cell, or on the real sensor
+head when the device configuration names one (the live view then releases the cameras, and
+the wizard connects them off the GUI thread); a saved result becomes the current calibration.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QFormLayout, QFrame, QLabel, QPushButton, QTabWidget, QVBoxLayout, QWidget
@@ -18,14 +21,17 @@ from thermoteach_app.core.cell_status import CellStatus
 from thermoteach_app.ui.binding import bind
 
 WIZARD_NOTE = (
-    "Calibrate step by step in the <b>Guided calibration</b> tab (on the simulated cell), or with "
+    "Calibrate step by step in the <b>Guided calibration</b> tab (on the simulated cell, or on the "
+    "real sensor head of the device configuration), or with "
     "<code>thermoteach calibrate</code>, and start the app with <code>--calibration FILE</code> or a "
     "device configuration that names the file."
 )
 GUIDED_NOTE = (
     "The guided calibration with the copper-plastic chessboard: heating check, RGB and thermal "
     "intrinsics, extrinsics to the 3D sensor, robot registration and results. It runs on the "
-    "simulated cell (move the board with the keys or to the suggested pose). With a real UR in "
+    "simulated cell (move the board with the keys, the mouse or to the suggested pose), or on the "
+    "real sensor head when the device configuration names one (the live view stops while the "
+    "wizard uses the cameras: open the source again when done). With a real UR in "
     "Settings > Robot, the robot registration connects to it: freedrive, then Capture TCP. The "
     "session is saved as you go; starting again resumes it."
 )
@@ -62,12 +68,28 @@ class CalibratePage(QWidget):
     """The loaded calibration's file, date, age and errors, or "none"."""
 
     def __init__(
-        self, status: CellStatus, parent: QWidget | None = None, wizard_folder: Path | None = None
+        self,
+        status: CellStatus,
+        parent: QWidget | None = None,
+        wizard_folder: Path | None = None,
+        release_sensor: Callable[[], None] | None = None,
+        calibration_source_factory: Callable[[], Any] | None = None,
     ) -> None:
+        """The page over ``status``.
+
+        ``release_sensor()`` stops the live view's use of the cameras (the main window's);
+        ``calibration_source_factory()`` makes the real head's calibration source (not yet
+        connected) or None for the simulated cell: default from :attr:`device_config`.
+        """
         super().__init__(parent)
         self.status = status
         self.wizard_folder = wizard_folder
         self.wizard_widget = None
+        #: the device configuration of the source shown (set by the main window), or None
+        self.device_config: Any = None
+        self.release_sensor = release_sensor
+        self.calibration_source_factory = calibration_source_factory
+        self._connecting: Any = None
         title = QLabel("Calibration")
         title.setObjectName("pageTitle")
         self.warning_label = QLabel("")
@@ -112,10 +134,13 @@ class CalibratePage(QWidget):
         guided_note = QLabel(GUIDED_NOTE)
         guided_note.setObjectName("pageNote")
         guided_note.setWordWrap(True)
-        self.start_button = QPushButton("Start or resume the guided calibration (simulated cell)")
+        self.start_button = QPushButton()
         self.start_button.clicked.connect(self.start_wizard)
+        self.start_label = QLabel()
+        self.start_label.setWordWrap(True)
         self.guided_layout.addWidget(guided_note)
         self.guided_layout.addWidget(self.start_button)
+        self.guided_layout.addWidget(self.start_label)
         self.guided_layout.addStretch(1)
         self.tabs = QTabWidget()
         self.tabs.addTab(current, "Current calibration")
@@ -125,6 +150,26 @@ class CalibratePage(QWidget):
         outer.addWidget(self.tabs)
         bind(self, status.changed, self.refresh)
         self.refresh()
+        self.set_device_config(None)
+
+    def set_device_config(self, config: Any) -> None:
+        """The device configuration of the source now shown (None: not a configured source)."""
+        self.device_config = config
+        real = config is not None and config.sensor.backend == "realsense-thermal"
+        self.start_button.setText(
+            "Start or resume the guided calibration ("
+            + ("real sensor head" if real or self.calibration_source_factory else "simulated cell")
+            + ")"
+        )
+
+    def _calibration_source(self) -> Any:
+        if self.calibration_source_factory is not None:
+            return self.calibration_source_factory()
+        if self.device_config is None:
+            return None
+        from thermoteach_app.core.devices import open_calibration_source
+
+        return open_calibration_source(self.device_config)
 
     def refresh(self) -> None:
         cal = self.status.calibration
@@ -158,17 +203,79 @@ class CalibratePage(QWidget):
         return Path(root) / CALIBRATION_SESSION
 
     def start_wizard(self):
-        """Open the wizard on the simulated cell (resuming a saved session); returns the widget."""
-        if self.wizard_widget is not None:
-            return self.wizard_widget
-        from thermoteach_app.ui.calibration_wizard import CalibrationWizardWidget, simulated_wizard
+        """Open the wizard (resuming a saved session); returns the widget.
 
-        wizard, cell = simulated_wizard(self.session_folder())
+        None while the real head connects (the widget follows when it has) or when it failed.
+        """
+        if self.wizard_widget is not None or self._connecting is not None:
+            return self.wizard_widget
+        try:
+            source = self._calibration_source()
+        except (ValueError, OSError) as exc:
+            self._failed(exc)
+            return None
+        if source is None:
+            from thermoteach_app.ui.calibration_wizard import simulated_wizard
+
+            wizard, cell = simulated_wizard(self.session_folder())
+            return self._show_wizard(wizard, cell, None)
+        if self.release_sensor is not None:
+            self.release_sensor()  # the live view lets go of the cameras
+        self.start_button.setEnabled(False)
+        self.start_label.setText(f"connecting to the {source.description}\N{HORIZONTAL ELLIPSIS}")
+        from thermoteach_app.ui.workers import TaskWorker
+
+        job = TaskWorker(lambda progress, cancelled: source.connect())
+        self._connecting = job
+        job.succeeded.connect(lambda _r: self._connected(job, source))
+        job.failed.connect(lambda exc: self._connect_failed(job, exc))
+        job.start()
+        return None
+
+    def _connected(self, job: Any, source: Any) -> None:
+        job.wait()
+        self._connecting = None
+        from thermoteach_app.ui.calibration_wizard import real_wizard
+
+        try:
+            wizard = real_wizard(self.session_folder(), source)
+        except (ValueError, OSError) as exc:
+            source.close()
+            self._failed(exc)
+            return
+        self._show_wizard(wizard, None, source)
+
+    def _connect_failed(self, job: Any, exc: BaseException) -> None:
+        job.wait()
+        self._connecting = None
+        self._failed(exc)
+
+    def _failed(self, exc: BaseException) -> None:
+        """The real head could not be used: a dialog, and the button again."""
+        from PySide6.QtWidgets import QMessageBox
+
+        self.start_button.setEnabled(True)
+        self.start_label.setText(f"not started: {exc}")
+        box = QMessageBox(QMessageBox.Icon.Warning, "Guided calibration not started", str(exc), parent=self)
+        box.setObjectName("wizardSourceError")
+        box.open()
+        self._error_box = box
+
+    def _show_wizard(self, wizard: Any, cell: Any, source: Any):
+        from thermoteach_app.ui.calibration_wizard import CalibrationWizardWidget
+
         probe, tcp = touch_probe()
         self.wizard_widget = CalibrationWizardWidget(
-            wizard, cell, self.status, pose_view_factory=pose_view_factory(), probe=probe, stated_tcp=tcp
+            wizard,
+            cell,
+            self.status,
+            pose_view_factory=pose_view_factory(),
+            probe=probe,
+            stated_tcp=tcp,
+            source=source,
         )
         self.start_button.hide()
+        self.start_label.hide()
         self.guided_layout.insertWidget(1, self.wizard_widget, 1)
         self.tabs.setCurrentWidget(self.guided)
         self.wizard_widget.setFocus()

@@ -180,7 +180,7 @@ class MainWindow(QMainWindow):
         self.worker = FrameWorker(session, fps=fps, parent=self)
         self._make_actions()
         self.status_strip = StatusStripWidget(self.status_model)
-        self.calibrate_page = CalibratePage(self.status_model)
+        self.calibrate_page = CalibratePage(self.status_model, release_sensor=self.release_sensor)
         self.cloud_view = cloud_view_factory(self.thermal_display) if cloud_view_factory else None
         if self.cloud_view is not None:
             self.cloud_view.on_mode_changed = self._on_cloud_mode_changed
@@ -538,6 +538,13 @@ class MainWindow(QMainWindow):
         else:
             self.start()
 
+    def release_sensor(self) -> None:
+        """Stop the live view and close its sensor (the guided calibration takes the cameras)."""
+        self.worker.stop()
+        self._cancel_opener()
+        self.session.set_sensor(None)
+        self.source_label.setText("no source: the guided calibration uses the cameras")
+
     def open_source(
         self,
         factory: Callable[[], SourceSpec],
@@ -585,6 +592,7 @@ class MainWindow(QMainWindow):
             changes["calibration"] = calibration_info(spec.calibration)
         elif status.calibration.file is None:
             changes["calibration"] = calibration_info(None, note=NO_CALIBRATION_NOTE.get(spec.kind, ""))
+        self.calibrate_page.set_device_config(spec.device_config)
         if spec.device_config is not None:
             from thermoteach_app.core.cell_status import robot_info
 

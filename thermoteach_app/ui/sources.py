@@ -246,6 +246,6 @@ def open_device_config(path: str | Path) -> SourceSpec:
         reopen,
         kind,
         config.sensor.simulated if backend == "simulated" else None,
-        None if real is None else Path(real.calibration),
+        None if real is None or real.calibration is None else Path(real.calibration),
         config,
     )

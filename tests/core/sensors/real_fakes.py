@@ -32,6 +32,13 @@ def colour_image(k: int) -> np.ndarray:
     return np.full((*COLOUR_WH[::-1], 3), k % 256, np.uint8)
 
 
+def infrared_image(k: int) -> np.ndarray:
+    """Frameset k's left infrared image (the depth's pixels): 50 + k, a 200 ramp in the last row."""
+    ir = np.full(DEPTH_WH[::-1], (50 + k) % 256, np.uint8)
+    ir[-1] = np.linspace(0, 200, DEPTH_WH[0]).astype(np.uint8)
+    return ir
+
+
 def thermal_counts(j: int, base: int = 7400) -> np.ndarray:
     return np.full(THERMAL_WH[::-1], base + j, np.uint16)
 
@@ -71,8 +78,9 @@ class _Frame:
 class FakeRealSense:
     """A ``pyrealsense2`` module: frameset k has depth time ``depth_ms(k)`` and colour time ``colour_ms(k)``."""
 
-    stream = SimpleNamespace(depth="depth", color="color")
-    format = SimpleNamespace(z16="z16", rgb8="rgb8")
+    stream = SimpleNamespace(depth="depth", color="color", infrared="infrared")
+    format = SimpleNamespace(z16="z16", rgb8="rgb8", y8="y8")
+    option = SimpleNamespace(emitter_enabled="emitter_enabled")
     timestamp_domain = SimpleNamespace(global_time="global", system_time="system", hardware_clock="hardware")
 
     def __init__(self, depth_ms, colour_ms=None, *, log: list | None = None, domain: str = "global",
@@ -97,8 +105,8 @@ class FakeRealSense:
         def enable_device(self, serial: str) -> None:
             self.rs.log.append(("enable_device", serial))
 
-        def enable_stream(self, stream, w, h, fmt, fps) -> None:  # noqa: ANN001
-            self.rs.log.append(("enable_stream", stream, w, h, fmt, fps))
+        def enable_stream(self, stream, *args) -> None:  # noqa: ANN001 - (w, h, fmt, fps), infrared: (index, w, h, fmt, fps)
+            self.rs.log.append(("enable_stream", stream, *args))
 
     class _Pipeline:
         def __init__(self, rs: FakeRealSense) -> None:
@@ -122,7 +130,11 @@ class FakeRealSense:
                     ),
                 ),
             }
-            sensor = SimpleNamespace(get_depth_scale=lambda: DEPTH_SCALE_M)
+            sensor = SimpleNamespace(
+                get_depth_scale=lambda: DEPTH_SCALE_M,
+                supports=lambda option: option == "emitter_enabled",
+                set_option=lambda option, value: rs.log.append(("set_option", option, value)),
+            )
             return SimpleNamespace(
                 get_device=lambda: SimpleNamespace(first_depth_sensor=lambda: sensor),
                 get_stream=lambda s: SimpleNamespace(as_video_stream_profile=lambda: profiles[s]),
@@ -137,7 +149,10 @@ class FakeRealSense:
             rs.served += 1
             d = _Frame(depth_counts(k), rs.depth_ms(k), rs.domain)
             c = _Frame(colour_image(k), rs.colour_ms(k), rs.domain)
-            return SimpleNamespace(get_depth_frame=lambda: d, get_color_frame=lambda: c)
+            ir = _Frame(infrared_image(k), rs.depth_ms(k), rs.domain)
+            return SimpleNamespace(
+                get_depth_frame=lambda: d, get_color_frame=lambda: c, get_infrared_frame=lambda index: ir
+            )
 
         def stop(self) -> None:
             self.rs.log.append(("stop",))

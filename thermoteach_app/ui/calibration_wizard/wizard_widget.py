@@ -539,6 +539,10 @@ class CalibrationWizardWidget(QWidget):
     stated_tcp:
         (6,) the TCP of the tool on the flange (Settings > Robot), compared with the
         controller's active TCP before a capture; None: not set.
+    source:
+        Where the live frames come from: anything with ``render() -> LiveFrame``, such as the
+        real head's :class:`~thermoteach_app.core.calibration.real_source.RealCalibrationSource`
+        (connected; closed with the wizard). Default: ``cell``.
     """
 
     def __init__(
@@ -551,10 +555,12 @@ class CalibrationWizardWidget(QWidget):
         pose_view_factory: Any = None,
         probe: Any = None,
         stated_tcp: tuple[float, ...] | None = None,
+        source: Any = None,
     ) -> None:
         super().__init__(parent)
         self.wizard = wizard
         self.cell = cell
+        self.source = source if source is not None else cell
         self.probe = probe if probe is not None else cell
         self.stated_tcp = stated_tcp
         self._tool_problem = ""
@@ -679,7 +685,7 @@ class CalibrationWizardWidget(QWidget):
 
     def _live_wanted(self) -> bool:
         return (
-            self.cell is not None
+            self.source is not None
             and self.live
             and not self._closed
             and (
@@ -691,14 +697,18 @@ class CalibrationWizardWidget(QWidget):
 
     def analyse_now(self) -> None:
         """Render and analyse one frame in the GUI thread (scripts, screenshots: ``live=False``)."""
-        if self.cell is not None:
-            self.wizard.apply_live(self.wizard.analyse(self.cell.render(), self.wizard.step))
+        if self.source is not None:
+            self.wizard.apply_live(self.wizard.analyse(self.source.render(), self.wizard.step))
 
     def _start_live(self) -> None:
         if not self._live_wanted() or self._live_job is not None:
             return
-        pose, cell, wizard, step = self.cell.T_sensor_board, self.cell, self.wizard, self.wizard.step
-        job = TaskWorker(lambda progress, cancelled: wizard.analyse(cell.render(pose), step))
+        wizard, step, source = self.wizard, self.wizard.step, self.source
+        if source is self.cell:  # the simulated board where it is now (it may move meanwhile)
+            pose, cell = self.cell.T_sensor_board, self.cell
+            job = TaskWorker(lambda progress, cancelled: wizard.analyse(cell.render(pose), step))
+        else:
+            job = TaskWorker(lambda progress, cancelled: wizard.analyse(source.render(), step))
         job.succeeded.connect(lambda a, j=job: self._live_done(j, a))
         job.failed.connect(lambda exc, j=job: self._live_done(j, None, exc))
         self._live_job = job
@@ -1166,6 +1176,8 @@ class CalibrationWizardWidget(QWidget):
         self._jobs.clear()
         if self._real_probe() and self.probe.is_connected:
             self.probe.disconnect()
+        if self.source is not None and self.source is not self.cell and hasattr(self.source, "close"):
+            self.source.close()
         if self.pose_view is not None:
             self.pose_view.close_view()
 
@@ -1205,4 +1217,23 @@ def simulated_wizard(
     return wizard, SimulatedCalibrationCell(rig, board, seed, heated)
 
 
-__all__ = ["CalibrationWizardWidget", "simulated_wizard"]
+def real_wizard(folder: str | Path, source: Any, cfg: Any = None) -> CalibrationWizard:
+    """A wizard (resumed if ``folder`` holds one) over a connected real sensor head.
+
+    ``source`` is a connected
+    :class:`~thermoteach_app.core.calibration.real_source.RealCalibrationSource`: the 3D
+    sensor's factory model defines the sensor frame, and the nominal RGB and thermal cameras
+    for the coverage come from its image sizes and the lenses' usual fields of view.
+    """
+    from thermoteach_app.core.calibration.board import ChessboardModel
+    from thermoteach_app.core.calibration.coverage import nominal_camera
+    from thermoteach_app.core.calibration.guided import NOMINAL_HFOV_DEG
+
+    nominal = {
+        name: nominal_camera(*source.image_size(name), NOMINAL_HFOV_DEG[name], name)
+        for name in ("rgb", "thermal")
+    }
+    return CalibrationWizard.open(folder, ChessboardModel(), source.depth_camera, nominal, cfg)
+
+
+__all__ = ["CalibrationWizardWidget", "real_wizard", "simulated_wizard"]

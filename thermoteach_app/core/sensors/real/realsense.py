@@ -3,6 +3,12 @@
 Depth stays in the depth camera's own frame (the program's ``"sensor"`` frame): z16 counts times
 the device's depth scale are z-depth in metres, 0 (no match) becomes NaN. Colour is its own
 camera (``"rgb"``), placed by the calibration's ``T_sensor_rgb``; nothing is re-sampled.
+
+For the calibration the left infrared imager's image comes too (``infrared=True``): on the
+D4xx it is the image the depth is computed for, so its pixels are the depth's (the 3D sensor's
+view of the board, :func:`~thermoteach_app.core.calibration.board3d.detect_board_3d`). The
+projector's dot pattern would cover the board's squares in it, so the emitter is switched off
+while the camera streams infrared; the stereo matching then works on the board's own texture.
 """
 
 from __future__ import annotations
@@ -33,12 +39,15 @@ class DepthColour:
         (h, w, 3) uint8 RGB.
     depth_time_s, rgb_time_s:
         Host-clock capture times (s).
+    intensity:
+        (H, W) uint8 left infrared image, the depth's pixels; None unless asked for.
     """
 
     depth_m: NDArray[np.float32]
     rgb: NDArray[np.uint8]
     depth_time_s: float
     rgb_time_s: float
+    intensity: NDArray[np.uint8] | None = None
 
 
 def z16_to_metres(z16: NDArray[np.uint16], depth_scale_m: float) -> NDArray[np.float32]:
@@ -81,6 +90,9 @@ class RealSenseCamera:
         The ``pyrealsense2`` module or a stand-in; default: imported on connect.
     clock:
         Host clock (s); frames stamped on a hardware clock are mapped onto it.
+    infrared:
+        Also stream the left infrared image (the calibration's view of the board), with the
+        emitter off (see the module docstring).
     """
 
     def __init__(
@@ -92,8 +104,10 @@ class RealSenseCamera:
         fps: int = 30,
         rs_module: Any = None,
         clock: Callable[[], float] = time.time,
+        infrared: bool = False,
     ) -> None:
         self.serial = serial
+        self.infrared = bool(infrared)
         self.depth_size, self.colour_size, self.fps = tuple(depth_size), tuple(colour_size), int(fps)
         self._rs = rs_module
         self._clock = clock
@@ -113,6 +127,8 @@ class RealSenseCamera:
             config.enable_device(self.serial)
         config.enable_stream(rs.stream.depth, *self.depth_size, rs.format.z16, self.fps)
         config.enable_stream(rs.stream.color, *self.colour_size, rs.format.rgb8, self.fps)
+        if self.infrared:
+            config.enable_stream(rs.stream.infrared, 1, *self.depth_size, rs.format.y8, self.fps)
         try:
             profile = pipeline.start(config)
         except Exception as exc:  # pyrealsense2 raises RuntimeError
@@ -120,7 +136,10 @@ class RealSenseCamera:
                 f"cannot start the RealSense camera {self.serial or '(first found)'}: {exc}"
             ) from None
         self._pipeline = pipeline
-        self.depth_scale_m = float(profile.get_device().first_depth_sensor().get_depth_scale())
+        depth_sensor = profile.get_device().first_depth_sensor()
+        self.depth_scale_m = float(depth_sensor.get_depth_scale())
+        if self.infrared and depth_sensor.supports(rs.option.emitter_enabled):
+            depth_sensor.set_option(rs.option.emitter_enabled, 0)
         dp = profile.get_stream(rs.stream.depth).as_video_stream_profile()
         cp = profile.get_stream(rs.stream.color).as_video_stream_profile()
         self.device_depth_camera = camera_from_intrinsics(dp.get_intrinsics(), SENSOR)
@@ -150,11 +169,18 @@ class RealSenseCamera:
             raise DeviceError("RealSense frameset without a depth or a colour frame")
         z16 = np.asanyarray(depth.get_data())
         rgb = np.array(np.asanyarray(colour.get_data()), dtype=np.uint8, copy=True)
+        intensity = None
+        if self.infrared:
+            ir = frames.get_infrared_frame(1)
+            if not ir:
+                raise DeviceError("RealSense frameset without the infrared frame asked for")
+            intensity = np.array(np.asanyarray(ir.get_data()), dtype=np.uint8, copy=True)
         return DepthColour(
             z16_to_metres(z16, self.depth_scale_m),
             rgb,
             self._host_time(depth, "depth"),
             self._host_time(colour, "rgb"),
+            intensity,
         )
 
     def metadata(self) -> dict[str, Any]:
@@ -165,6 +191,7 @@ class RealSenseCamera:
             "colour_size": list(self.colour_size),
             "fps": self.fps,
             "depth_scale_m": self.depth_scale_m,
+            "infrared": self.infrared,
         }
         if self.device_depth_camera is not None and self.device_rgb_camera is not None:
             out["device_intrinsics"] = {
