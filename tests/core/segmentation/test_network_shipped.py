@@ -58,14 +58,11 @@ def new_scene_iou():
 
 
 def test_shipped_weights_segment_a_new_scene(new_scene_iou):
-    """What the shipped weights reach today (measured 0.980 / 0.829 / 0.987): a regression guard."""
+    """What the shipped weights reach today (measured 0.993 / 0.938 / 1.000): a regression guard."""
     iou = new_scene_iou
-    assert iou["BACKGROUND"] >= 0.96 and iou["OBJECT"] >= 0.80 and iou["HAND"] >= 0.95, iou
+    assert iou["BACKGROUND"] >= 0.98 and iou["OBJECT"] >= 0.90 and iou["HAND"] >= 0.97, iou
 
 
-@pytest.mark.xfail(
-    reason="issue 12 target not reached on this frame: object IoU 0.83, patches of the plate 20-60 mm "
-    "from the hand labelled table by the coarse pass (docs/results.md)"
-)
 def test_shipped_weights_reach_the_issue_target(new_scene_iou):
+    """Issue 12: at least 0.90 IoU per class on a freshly simulated frame with a new seed."""
     assert min(new_scene_iou.values()) >= 0.90, new_scene_iou
