@@ -213,3 +213,37 @@ def test_folding_the_batch_norms_keeps_the_logits():
     assert any(isinstance(m, torch.nn.BatchNorm1d) for m in net.modules())
     torch.testing.assert_close(got, ref, rtol=1e-4, atol=1e-4)
     assert float((got - ref).abs().max()) < 1e-4 * float(ref.abs().max()) + 1e-5
+
+
+def test_training_roi_boxes_also_end_short_beyond_a_touching_tip():
+    """Half the ROI boxes are grown around the hand without its points near the object (as the
+    coarse pass sees a touching tip): the tip is still in the box, but sometimes with less
+    room beyond it than the smallest margin of a box around the whole hand."""
+    from thermoteach_app.core.segmentation.network.inference import InferenceConfig
+    from thermoteach_app.core.segmentation.training.data import point_sets
+
+    g = np.linspace(-0.1, 0.1, 81)
+    plane = np.array([[x, y, 0.0] for x in g for y in g])
+    # a finger from the tip on the plane at x = 0 up and back along -x to a palm
+    s = np.linspace(0.0, 0.08, 200)
+    finger = np.c_[-s * 0.7, np.zeros_like(s), 0.0005 + s * 0.7]
+    xyz = np.vstack([plane, finger])
+    labels = np.r_[np.full(len(plane), int(Label.OBJECT)), np.full(len(finger), int(Label.HAND))].astype(np.int8)
+    n = len(xyz)
+    cloud = FusedCloud(
+        xyz=xyz,
+        rgb=np.zeros((n, 3), np.uint8),
+        temperature_c=np.full(n, 25.0, np.float32),
+        rgb_valid=np.ones(n, bool),
+        thermal_valid=np.ones(n, bool),
+        pixel_index=np.arange(n),
+    )
+    inf = InferenceConfig(roi_voxel_m=0.001)
+    room = []
+    for k in range(40):
+        roi = [p for p in point_sets(cloud, labels, inf, np.random.default_rng(k), 0) if p.kind == "roi"][0]
+        assert roi.xyz[:, 0].max() >= -0.001  # the tip is in the box
+        room.append(float(roi.xyz[:, 0].max()))  # how far the box reaches beyond the tip (+x)
+    room = np.array(room)
+    assert np.mean(room < 0.5 * inf.roi_margin_m) > 0.08  # some end at most half the margin beyond it
+    assert np.mean(room >= 0.6 * inf.roi_margin_m - 0.002) > 0.3  # others reach the usual margin

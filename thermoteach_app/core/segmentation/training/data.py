@@ -138,7 +138,12 @@ def point_sets(
     """The coarse and (where a hand is seen) the ROI point set of one labelled cloud.
 
     The voxel sizes and the ROI margin are jittered (x0.8 to x1.25, 0.6 to 1.6) so that the
-    network does not depend on their exact values.
+    network does not depend on their exact values. At inference the ROI box is grown around
+    the hand the coarse pass found, and the coarse pass often calls a touching fingertip
+    object: the box then ends close beyond the tip, which the ROI pass must still call hand
+    (trained only on boxes around the whole true hand, it called the tip object in 6 of 40
+    frames of a line). So half the ROI boxes are grown around the hand without its points
+    within 5-25 mm (uniform) of the object.
     """
     from thermoteach_app.core.segmentation.network.features import ambient_estimate_c
 
@@ -166,9 +171,16 @@ def point_sets(
     keep(coarse.keep, "coarse")
     hand = labels == int(Label.HAND)
     if hand.sum() >= 20:
-        roi = np.flatnonzero(
-            box_mask(cloud.xyz, cloud.xyz[hand], inference.roi_margin_m * rng.uniform(0.6, 1.6))
-        )
+        around = cloud.xyz[hand]
+        obj = labels == int(Label.OBJECT)
+        if obj.any() and rng.random() < 0.5:
+            from scipy.spatial import cKDTree
+
+            gap, _ = cKDTree(cloud.xyz[obj]).query(around, distance_upper_bound=0.025)
+            far = gap > rng.uniform(0.005, 0.025)
+            if far.sum() >= 20:
+                around = around[far]
+        roi = np.flatnonzero(box_mask(cloud.xyz, around, inference.roi_margin_m * rng.uniform(0.6, 1.6)))
         fine = voxel_sample(
             cloud.xyz[roi], inference.roi_voxel_m * rng.uniform(0.8, 1.25), inference.roi_max_points, rng
         )
