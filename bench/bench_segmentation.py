@@ -121,6 +121,19 @@ def timed(fn, repeats):
     return Timing(float(np.median(wall)), float(np.median(cpu)))
 
 
+def interleaved(fns, repeats):
+    """:func:`timed` of several functions, run in turn ``repeats`` times (one Timing each)."""
+    wall = [[] for _ in fns]
+    cpu = [[] for _ in fns]
+    for _ in range(repeats):
+        for k, fn in enumerate(fns):
+            t, c = time.perf_counter(), time.process_time()
+            fn()
+            wall[k].append(time.perf_counter() - t)
+            cpu[k].append(time.process_time() - c)
+    return [Timing(float(np.median(w)), float(np.median(c))) for w, c in zip(wall, cpu, strict=True)]
+
+
 class Timing:
     def __init__(self, wall, cpu):
         self.wall, self.cpu = wall, cpu
@@ -200,9 +213,16 @@ def main() -> None:
         r0 = rss_mb()
         t_frame = timed(lambda: m.segment(cloud), args.repeats)
         t_100k = timed(lambda: m.predict(sub, amb), args.repeats)
-        m.fold_batch_norms = False  # the same network with its batch norms as trained
-        m.segment(cloud)
-        t_unfolded = timed(lambda: m.segment(cloud), args.repeats)
+
+        # the same network with its batch norms as trained, the two interleaved run by run so
+        # that a change in the machine's load touches both alike
+        def segment_with(fold: bool) -> None:
+            m.fold_batch_norms = fold
+            m.segment(cloud)
+
+        t_folded, t_unfolded = interleaved(
+            [lambda: segment_with(True), lambda: segment_with(False)], max(args.repeats, 5)
+        )
         m.fold_batch_norms = True
         r1 = rss_mb()
         paper = SegmentationModel(
@@ -217,8 +237,8 @@ def main() -> None:
         print(f"shipped network, two passes (coarse + ROI), whole frame: {t_frame}")
         print(f"shipped network, one pass on 100k points:               {t_100k}")
         print(
-            f"shipped network, two passes, batch norms not folded:    {t_unfolded} "
-            f"(folded / not folded CPU x{t_frame.cpu / t_unfolded.cpu:.2f})"
+            f"shipped network, two passes, batch norms folded / not:  {t_folded} / {t_unfolded} "
+            f"(interleaved; CPU x{t_folded.cpu / t_unfolded.cpu:.2f})"
         )
         print(f"paper-sized RandLA-Net, one pass on the same 100k:      {t_paper}")
         print(f"classical segmentation, whole frame:                    {t_classical}")

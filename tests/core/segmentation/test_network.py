@@ -245,5 +245,8 @@ def test_training_roi_boxes_also_end_short_beyond_a_touching_tip():
         assert roi.xyz[:, 0].max() >= -0.001  # the tip is in the box
         room.append(float(roi.xyz[:, 0].max()))  # how far the box reaches beyond the tip (+x)
     room = np.array(room)
-    assert np.mean(room < 0.5 * inf.roi_margin_m) > 0.08  # some end at most half the margin beyond it
-    assert np.mean(room >= 0.6 * inf.roi_margin_m - 0.002) > 0.3  # others reach the usual margin
+    # a box around the whole hand reaches at least 0.4 x the margin beyond the tip (the jitter's
+    # low end); some end short of that, the others do not
+    smallest = 0.4 * inf.roi_margin_m - 0.002
+    assert np.mean(room < smallest) > 0.08
+    assert np.mean(room >= smallest) > 0.3

@@ -5,7 +5,7 @@ each time on a voxel subsample (:mod:`.sampling`) at the density it was trained 
 
 1. the whole cloud at ``coarse_voxel_m`` (8 mm, at most 16k points): background, object and
    a rough hand;
-2. the points inside the box around the rough hand grown by ``roi_margin_m`` (30 mm), at
+2. the points inside the box around the rough hand grown by ``roi_margin_m`` (45 mm), at
    ``roi_voxel_m`` (2 mm, at most 32k points): the hand's boundary.
 
 Every point of the full cloud takes the label of its voxel's representative (inside the box
@@ -47,7 +47,12 @@ class InferenceConfig:
     roi: bool = True
     roi_voxel_m: float = 0.002
     roi_max_points: int = 32768
-    roi_margin_m: float = 0.03
+    #: 45 mm: the coarse pass often misses the end of a touching finger, and a box grown by
+    #: 30 mm around the rest cut the context the ROI pass needs to call the tip hand (the
+    #: line bench, seed 101: no hand point within 12 mm of the contact in 8 of 50 frames;
+    #: touch-down in the right frame on 2 of 10 strokes at 30 mm, 8 of 10 at 45, 9 at 60
+    #: with a 41 mm outlier)
+    roi_margin_m: float = 0.045
     seed: int = 0
 
     def to_dict(self) -> dict[str, Any]:

@@ -137,8 +137,9 @@ def point_sets(
 ) -> list[PointSet]:
     """The coarse and (where a hand is seen) the ROI point set of one labelled cloud.
 
-    The voxel sizes and the ROI margin are jittered (x0.8 to x1.25, 0.6 to 1.6) so that the
-    network does not depend on their exact values. At inference the ROI box is grown around
+    The voxel sizes and the ROI margin are jittered (x0.8 to x1.25; the margin x0.4 to x1.07,
+    18 to 48 mm around the default 45 mm, the range the shipped weights were trained on) so
+    that the network does not depend on their exact values. At inference the ROI box is grown around
     the hand the coarse pass found, and the coarse pass often calls a touching fingertip
     object: the box then ends close beyond the tip, which the ROI pass must still call hand
     (trained only on boxes around the whole true hand, it called the tip object in 6 of 40
@@ -180,7 +181,7 @@ def point_sets(
             far = gap > rng.uniform(0.005, 0.025)
             if far.sum() >= 20:
                 around = around[far]
-        roi = np.flatnonzero(box_mask(cloud.xyz, around, inference.roi_margin_m * rng.uniform(0.6, 1.6)))
+        roi = np.flatnonzero(box_mask(cloud.xyz, around, inference.roi_margin_m * rng.uniform(0.4, 1.07)))
         fine = voxel_sample(
             cloud.xyz[roi], inference.roi_voxel_m * rng.uniform(0.8, 1.25), inference.roi_max_points, rng
         )
