@@ -24,7 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "warm and cold objects, hand sizes and poses, views, resolutions 0.25-1), train a RandLA-Net "
         "from scratch on them and write its weights with a metadata record (FILE and FILE.json). "
         "Training and validation scenes are split by seed. The shipped model was trained with the "
-        "defaults (docs/results.md gives the command and its time: 27 minutes on 2 cores).",
+        "defaults (docs/results.md gives the command and its time: 24 minutes on 2 cores).",
     )
     p.add_argument("--out", required=True, metavar="FILE", help="weights file to write (.pt)")
     p.add_argument(
