@@ -267,14 +267,16 @@ class RecordingWriter:
         try:
             self._index.write(line)
             self._index.flush()
-            if self._fsync:
-                os.fsync(self._index.fileno())
         except BaseException:
             # Leave no partial line behind (disk full, interrupted): the next frame must not be
             # appended after a fragment, which would corrupt a line in the middle of the index.
             self._index.truncate(start)
             self._index.seek(start)
             raise
+        if self._fsync:
+            # the line is whole and its frame's files are on disk: a Ctrl-C during the sync
+            # keeps it (close() counts the frames from the index), as a reader already saw it
+            os.fsync(self._index.fileno())
 
 
 def record(
