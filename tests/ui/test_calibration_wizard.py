@@ -341,6 +341,7 @@ def test_hand_eye_with_the_board_on_the_simulated_flange(qtbot, tmp_path):
     rp.method_combo.setCurrentIndex(1)
     assert wizard.robot_method == HAND_EYE and cell.T_flange_board is not None
     assert rp.touch_box.isHidden() and not rp.hand_eye_box.isHidden()
+    assert rp.robot_label.text() == "simulated UR5e, the board on the flange"
     assert w.blocker_label.text() == "Next is disabled: 0 of 8 flange poses"
     for _ in range(20):
         if len(wizard.flange_poses()) == 9:
@@ -374,6 +375,7 @@ def test_hand_eye_with_the_board_on_the_simulated_flange(qtbot, tmp_path):
     wizard.back()
     w.set_robot_method(TOUCH_POINTS)
     assert cell.T_flange_board is None and len(wizard.flange_poses()) == 8
+    assert rp.robot_label.text() == "simulated UR5e, touch probe tip"
     assert (
         rp.method_combo.currentIndex() == 0
         and w.blocker_label.text() == "Next is disabled: 0 of 8 touch points"

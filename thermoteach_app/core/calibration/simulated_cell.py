@@ -237,7 +237,13 @@ class SimulatedCalibrationCell:
         return tuple(float(x) for x in self.tcp_base_m)  # type: ignore[return-value]
 
     # -- the rest of the TouchProbe protocol (core.calibration.touch_probe) -------------------
-    description = "simulated UR5e, touch probe tip"
+    @property
+    def description(self) -> str:
+        """What the simulated UR holds: the touch probe tip, or the board (hand-eye)."""
+        return "simulated UR5e, " + (
+            "the board on the flange" if self.T_flange_board is not None else "touch probe tip"
+        )
+
     can_jog = True
     can_freedrive = False
     is_connected = True

@@ -957,9 +957,12 @@ class CalibrationWizardWidget(QWidget):
             rp.method_combo.setCurrentIndex(ROBOT_METHODS.index(method))
             rp.method_combo.blockSignals(False)
         rp.show_method(method)
+        if self.probe is not None:
+            rp.robot_label.setText(self.probe.description)
         self.update_tool()
         if self.cell is not None and self.probe is self.cell:
             self.cell.mount_on_flange(method == HAND_EYE)
+            rp.robot_label.setText(self.cell.description)
             rp.status_label.setText(
                 "simulated: the board is on the flange; the robot carries it (keys and jog move both)"
                 if method == HAND_EYE
