@@ -112,13 +112,7 @@ def score(models, frames):
 def timed(fn, repeats):
     """Median wall time and median CPU time of this process (s): CPU time is the steadier figure
     on a shared machine (one torch thread: CPU time is about the time on an idle core)."""
-    wall, cpu = [], []
-    for _ in range(repeats):
-        t, c = time.perf_counter(), time.process_time()
-        fn()
-        wall.append(time.perf_counter() - t)
-        cpu.append(time.process_time() - c)
-    return Timing(float(np.median(wall)), float(np.median(cpu)))
+    return interleaved([fn], repeats)[0]
 
 
 def interleaved(fns, repeats):

@@ -328,7 +328,8 @@ def test_hand_eye_with_the_board_on_the_simulated_flange(qtbot, tmp_path):
     """The robot step's hand-eye method: the board mounted on the simulated UR's flange, taken
     to new poses, each captured with the 3D sensor's view; a pose deleted; the registration
     computed in the results against the simulator's true T_base_sensor."""
-    from thermoteach_app.core.calibration.wizard import HAND_EYE, TOUCH_POINTS, pose_angle_deg
+    from thermoteach_app.core.calibration.extrinsics import rotation_angle_deg
+    from thermoteach_app.core.calibration.wizard import HAND_EYE, TOUCH_POINTS
     from thermoteach_app.ui.calibration_wizard import CalibrationWizardWidget, simulated_wizard
 
     wizard, cell = simulated_wizard(tmp_path / "s", scale=0.4, seed=7, cfg=CFG)
@@ -355,7 +356,7 @@ def test_hand_eye_with_the_board_on_the_simulated_flange(qtbot, tmp_path):
     assert "9 of 8 poses" in rp.spread_label.text()
     # a captured pose is the robot's: the flange the simulated UR reports
     last = list(wizard.flange_poses().values())[-1]
-    assert pose_angle_deg(last, cell.T_base_flange) < 1e-9
+    assert rotation_angle_deg(last, cell.T_base_flange) < 1e-9
     # the same pose again is refused, with the reason
     w.capture_pose()
     assert "refused: too close to view" in rp.status_label.text()
@@ -368,7 +369,7 @@ def test_hand_eye_with_the_board_on_the_simulated_flange(qtbot, tmp_path):
     res = wizard.result
     assert res is not None and res.robot.method == "hand_eye", wizard.result_error
     err_mm = 1000 * np.linalg.norm(res.robot.T_base_sensor.translation - cell.rig.T_base_sensor.translation)
-    assert err_mm < 0.5 and pose_angle_deg(res.robot.T_base_sensor, cell.rig.T_base_sensor) < 0.1
+    assert err_mm < 0.5 and rotation_angle_deg(res.robot.T_base_sensor, cell.rig.T_base_sensor) < 0.1
     robot = [c for c in wizard.checks() if c.name == "robot residual"]
     assert robot and robot[0].ok and robot[0].value < 0.1
     # back to touch points: the board comes off the flange, the flange poses are kept

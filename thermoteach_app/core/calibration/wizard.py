@@ -25,6 +25,7 @@ from thermoteach_app.core.calibration.board3d import Board3D, detect_board_3d
 from thermoteach_app.core.calibration.calibration_file import write_calibration
 from thermoteach_app.core.calibration.coverage import CoverageConfig, CoverageModel, CoverageState, Verdict
 from thermoteach_app.core.calibration.detect import OK, Detection, detect_rgb, detect_thermal
+from thermoteach_app.core.calibration.extrinsics import rotation_angle_deg
 from thermoteach_app.core.calibration.poses3d import PoseScene
 from thermoteach_app.core.calibration.poses3d import pose_scene as build_pose_scene
 from thermoteach_app.core.calibration.robot_registration import RegistrationResult
@@ -449,17 +450,14 @@ class CalibrationWizard:
         """Add the live frame as a view of the current step, if its verdict allows; saves the session."""
         if self.step not in CAPTURE:
             return Verdict("wrong_step", "views are captured in the RGB, thermal and extrinsics steps")
+        refused = self._live_refusal()
+        if refused is not None:
+            return refused
         a = self.live
-        if a is None:
-            return Verdict("no_frame", "no live frame yet")
-        if not a.verdict.accepted:
-            return a.verdict
+        assert a is not None
         det = self._step_detection(a)
         assert det is not None and det.corners is not None
-        k = 1 + max(
-            [int(v.rsplit("_", 1)[1]) for v in self.session.views if v.startswith(self.step + "_")] or [0]
-        )
-        vid = f"{self.step}_{k:03d}"
+        vid = self._new_view_id(self.step)
         f = a.frame
         self.session.add_view(CalibrationView(vid, f.rgb, f.thermal_c, f.intensity, f.depth_m))
         if a.board3d is not None:  # all three detected already: no need to detect again
@@ -472,6 +470,17 @@ class CalibrationWizard:
         self.save()
         self.views_changed.emit()
         return Verdict(OK, f"view {vid} taken")
+
+    def _live_refusal(self) -> Verdict | None:
+        """Why the live frame cannot be captured (no frame, or its verdict), or None."""
+        if self.live is None:
+            return Verdict("no_frame", "no live frame yet")
+        return None if self.live.verdict.accepted else self.live.verdict
+
+    def _new_view_id(self, step: str) -> str:
+        """The next free view id of ``step`` ("rgb_007", "robot_003")."""
+        k = 1 + max([int(v.rsplit("_", 1)[1]) for v in self.session.views if v.startswith(step + "_")] or [0])
+        return f"{step}_{k:03d}"
 
     def delete_view(self, view_id: str) -> None:
         """Remove a view (its coverage and touch points go with it); results are recomputed on demand."""
@@ -562,24 +571,22 @@ class CalibrationWizard:
         """
         if self.step != ROBOT or self.robot_method != HAND_EYE:
             return Verdict("wrong_step", "flange poses are captured in the robot step, method hand-eye")
+        refused = self._live_refusal()
+        if refused is not None:
+            return refused
         a = self.live
-        if a is None:
-            return Verdict("no_frame", "no live frame yet")
-        if not a.verdict.accepted:
-            return a.verdict
+        assert a is not None
         cfg = self.cfg
         for vid, pose in self.flange_poses().items():
-            rot, move = _pose_distance(pose, T_base_flange)
+            rot = rotation_angle_deg(pose, T_base_flange)
+            move = float(np.linalg.norm(pose.translation - T_base_flange.translation))
             if rot < cfg.hand_eye_similar_deg and move < cfg.hand_eye_similar_m:
                 return Verdict(
                     "similar",
                     f"too close to view {vid} ({rot:.1f} degrees, {1000 * move:.0f} mm): turn the flange "
                     f"by {cfg.hand_eye_similar_deg:g} degrees or move it by {1000 * cfg.hand_eye_similar_m:.0f} mm",
                 )
-        k = 1 + max(
-            [int(v.rsplit("_", 1)[1]) for v in self.session.views if v.startswith(ROBOT + "_")] or [0]
-        )
-        vid = f"{ROBOT}_{k:03d}"
+        vid = self._new_view_id(ROBOT)
         f = a.frame
         pose = Transform(T_base_flange.matrix, "flange", "base")
         self.session.add_view(CalibrationView(vid, None, None, f.intensity, f.depth_m, pose))
@@ -853,14 +860,3 @@ class CalibrationWizard:
         self.saved_to = Path(out)
         self.save()
         return out
-
-
-def pose_angle_deg(a: Transform, b: Transform) -> float:
-    """The rotation (degrees) between two poses of the same frame."""
-    r = a.rotation.T @ b.rotation
-    return float(np.degrees(np.arccos(np.clip((np.trace(r) - 1) / 2, -1.0, 1.0))))
-
-
-def _pose_distance(a: Transform, b: Transform) -> tuple[float, float]:
-    """Rotation (degrees) and translation (m) between two poses of the same frame."""
-    return pose_angle_deg(a, b), float(np.linalg.norm(a.translation - b.translation))

@@ -378,10 +378,10 @@ def plan_robot_path(
         raise ValueError(f"only {int(keep.sum())} of {n} contact points are plausible; no path to plan")
     p, nrm = p[keep], nrm[keep]
     t = None if t is None else t[keep]
+    kept_frames = frames[keep]
     normals_replaced: list[dict[str, Any]] = []
     if config.remove_outliers and t is not None:
         nrm, replaced = robust_normals(t, nrm, config.outliers)
-        kept_frames = frames[keep]
         normals_replaced = [
             {"frame_index": int(kept_frames[i]), "t": float(t[i])} for i in np.flatnonzero(replaced)
         ]
@@ -399,7 +399,6 @@ def plan_robot_path(
     src["outliers"] = outliers
     src["normals_replaced"] = normals_replaced
     src["strokes"] = len(strokes)
-    kept_frames = frames[keep]
     src["lifts"] = [
         {
             "after_frame": int(kept_frames[a[-1]]),

@@ -34,6 +34,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from thermoteach_app.core.calibration.extrinsics import rotation_angle_deg
 from thermoteach_app.core.calibration.touch_probe import tcp_problem
 from thermoteach_app.core.calibration.wizard import (
     BOARD,
@@ -47,7 +48,6 @@ from thermoteach_app.core.calibration.wizard import (
     TITLES,
     TOUCH_POINTS,
     CalibrationWizard,
-    pose_angle_deg,
 )
 from thermoteach_app.core.frames import RGB
 from thermoteach_app.ui.binding import bind
@@ -337,6 +337,7 @@ class RobotPage(QWidget):
         )
         self.pose_table.horizontalHeader().setStretchLastSection(True)
         self.delete_pose_button = QPushButton("Delete pose")
+        self._robot_ready = False
         self.hand_eye_box = QWidget()
         hl = QVBoxLayout(self.hand_eye_box)
         hl.setContentsMargins(0, 0, 0, 0)
@@ -415,6 +416,7 @@ class RobotPage(QWidget):
         v = a.verdict
         self.pose_verdict_label.setText("ready to capture" if v.accepted else f"refused: {v.reason}")
         self.pose_verdict_label.setStyleSheet(f"color: {'#3c3' if v.accepted else '#e90'}")
+        self.capture_pose_button.setEnabled(v.accepted and self._robot_ready)
 
     def refresh(self, tcp: tuple[float, float, float] | None, tool_ok: bool = True) -> None:
         w = self.wizard
@@ -439,7 +441,7 @@ class RobotPage(QWidget):
         first = next(iter(poses.values()), None)
         self.pose_table.setRowCount(len(poses))
         for r, (vid, pose) in enumerate(poses.items()):
-            turned = pose_angle_deg(first, pose) if first is not None else 0.0
+            turned = rotation_angle_deg(first, pose) if first is not None else 0.0
             for c, text in enumerate(
                 (vid, ", ".join(f"{1000 * x:.1f}" for x in pose.translation), f"{turned:.1f}")
             ):
@@ -450,8 +452,10 @@ class RobotPage(QWidget):
             f"{len(poses)} of {w.cfg.min_hand_eye_views} poses; turned {a:.0f} and {b:.0f} degrees about "
             f"the two main axes (need {w.cfg.hand_eye_spread_deg:g})"
         )
+        #: the robot's pose can be read and its tool is right (refresh_live adds the frame's verdict)
+        self._robot_ready = tcp is not None and tool_ok
         live_ok = w.live is not None and w.live.verdict.accepted
-        self.capture_pose_button.setEnabled(live_ok and tcp is not None and tool_ok)
+        self.capture_pose_button.setEnabled(live_ok and self._robot_ready)
         self.delete_pose_button.setEnabled(bool(poses))
 
 
@@ -751,7 +755,6 @@ class CalibrationWizardWidget(QWidget):
             self.capture_pages[self.wizard.step].refresh_live()
         elif self.wizard.step == ROBOT:
             self.robot_page.refresh_live()
-            self._refresh_robot()
         self._refresh_nav()
 
     # -- actions ------------------------------------------------------------------------------
