@@ -450,7 +450,14 @@ def test_the_calibrate_page_runs_the_wizard_on_the_real_head(qtbot, tmp_path):
 
         return RealCalibrationSource(cam, Dead())
 
-    other = CalibratePage(CellStatus(), wizard_folder=tmp_path / "c2", calibration_source_factory=broken)
+    restored = []
+    other = CalibratePage(
+        CellStatus(),
+        wizard_folder=tmp_path / "c2",
+        release_sensor=lambda: released.append(2),
+        restore_sensor=lambda: restored.append(1),
+        calibration_source_factory=broken,
+    )
     qtbot.addWidget(other)
     other.show()
     assert other.start_wizard() is None
@@ -458,4 +465,5 @@ def test_the_calibrate_page_runs_the_wizard_on_the_real_head(qtbot, tmp_path):
     box = other.findChild(QMessageBox, "wizardSourceError")
     assert "no thermal camera on the network" in box.text() and other.wizard_widget is None
     assert other.start_button.isEnabled()
+    assert released == [1, 2] and restored == [1]  # the live view has its cameras back
     box.close()

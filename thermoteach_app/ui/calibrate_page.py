@@ -74,10 +74,12 @@ class CalibratePage(QWidget):
         wizard_folder: Path | None = None,
         release_sensor: Callable[[], None] | None = None,
         calibration_source_factory: Callable[[], Any] | None = None,
+        restore_sensor: Callable[[], None] | None = None,
     ) -> None:
         """The page over ``status``.
 
-        ``release_sensor()`` stops the live view's use of the cameras (the main window's);
+        ``release_sensor()`` stops the live view's use of the cameras (the main window's) and
+        ``restore_sensor()`` opens the live view again when the head cannot be used;
         ``calibration_source_factory()`` makes the real head's calibration source (not yet
         connected) or None for the simulated cell: default from :attr:`device_config`.
         """
@@ -88,6 +90,7 @@ class CalibratePage(QWidget):
         #: the device configuration of the source shown (set by the main window), or None
         self.device_config: Any = None
         self.release_sensor = release_sensor
+        self.restore_sensor = restore_sensor
         self.calibration_source_factory = calibration_source_factory
         self._connecting: Any = None
         title = QLabel("Calibration")
@@ -241,21 +244,26 @@ class CalibratePage(QWidget):
             wizard = real_wizard(self.session_folder(), source)
         except (ValueError, OSError) as exc:
             source.close()
-            self._failed(exc)
+            self._failed(exc, released=True)
             return
         self._show_wizard(wizard, None, source)
 
     def _connect_failed(self, job: Any, exc: BaseException) -> None:
         job.wait()
         self._connecting = None
-        self._failed(exc)
+        self._failed(exc, released=True)
 
-    def _failed(self, exc: BaseException) -> None:
-        """The real head could not be used: a dialog, and the button again."""
+    def _failed(self, exc: BaseException, released: bool = False) -> None:
+        """The real head could not be used: a dialog and the button again.
+
+        ``released``: the live view had let go of the cameras, and gets them back.
+        """
         from PySide6.QtWidgets import QMessageBox
 
         self.start_button.setEnabled(True)
         self.start_label.setText(f"not started: {exc}")
+        if released and self.restore_sensor is not None:
+            self.restore_sensor()
         box = QMessageBox(QMessageBox.Icon.Warning, "Guided calibration not started", str(exc), parent=self)
         box.setObjectName("wizardSourceError")
         box.open()

@@ -13,6 +13,7 @@ long computation runs there, never in the GUI thread.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -152,6 +153,8 @@ class MainWindow(QMainWindow):
         self._autostart = autostart
         self._started = False
         self._spec: SourceSpec | None = None
+        #: the source the guided calibration released (reopened if the wizard cannot start)
+        self._released: SourceSpec | None = None
         self._preview: tuple[Callable[[], SourceSpec], str] | None = None
         self._take_pending = False
         self._task: TaskWorker | None = None
@@ -180,7 +183,9 @@ class MainWindow(QMainWindow):
         self.worker = FrameWorker(session, fps=fps, parent=self)
         self._make_actions()
         self.status_strip = StatusStripWidget(self.status_model)
-        self.calibrate_page = CalibratePage(self.status_model, release_sensor=self.release_sensor)
+        self.calibrate_page = CalibratePage(
+            self.status_model, release_sensor=self.release_sensor, restore_sensor=self.restore_sensor
+        )
         self.cloud_view = cloud_view_factory(self.thermal_display) if cloud_view_factory else None
         if self.cloud_view is not None:
             self.cloud_view.on_mode_changed = self._on_cloud_mode_changed
@@ -540,10 +545,20 @@ class MainWindow(QMainWindow):
 
     def release_sensor(self) -> None:
         """Stop the live view and close its sensor (the guided calibration takes the cameras)."""
+        self._released = self._spec
         self.worker.stop()
         self._cancel_opener()
         self.session.set_sensor(None)
         self.source_label.setText("no source: the guided calibration uses the cameras")
+
+    def restore_sensor(self) -> None:
+        """Open again the source :meth:`release_sensor` closed.
+
+        For a guided calibration that could not use the cameras; nothing when none was released.
+        """
+        spec, self._released = self._released, None
+        if spec is not None:
+            self.open_source(lambda: replace(spec, sensor=spec.reopen()), spec.description)
 
     def open_source(
         self,

@@ -145,7 +145,7 @@ class PoseView3D(QWidget):
             return
         self.live_board = _quads([np.asarray(outline_board_m, dtype=np.float64)])
         self.live_actor = self.plotter.add_mesh(
-            self.live_board, color=LIVE_RGB, opacity=0.55, show_edges=True, line_width=2, name="live-board"
+            self.live_board, color=LIVE_RGB, opacity=0.85, show_edges=True, line_width=2, name="live-board"
         )
         self.live_actor.visibility = False
         self._on_moved = on_moved
