@@ -8,7 +8,7 @@ distance or one tilt) shows as empty space in a pyramid. Every actor is made onc
 replaces the arrays of its mesh (``copy_from``). 3D sensor frame, metres; the camera starts
 behind and above the sensor.
 
-On the simulated cell the board itself is drawn where it is now (white) with a handle
+On the simulated cell the board itself is drawn where it is now (solid, lit grey) with a handle
 (pyvista's affine widget: arrows along the 3D sensor's axes move it, rings turn it about its
 centre); a drag ends in :meth:`PoseView3D.enable_board_handle`'s callback with the new pose,
 and the simulated sensors render the board there. A pyvistaqt ``QtInteractor``: it needs OpenGL (tests under Xvfb,

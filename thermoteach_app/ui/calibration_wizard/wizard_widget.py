@@ -82,7 +82,7 @@ KEY_MOVES: dict[int, tuple[tuple[float, float, float], tuple[float, float, float
 TCP_POLL_MS = 200
 KEY_HELP = (
     "Simulated board: arrows move, Page Up/Down nearer/farther, W/S A/D tilt, Q/E roll; "
-    "or drag the white board's arrows and rings in the 3D view."
+    "or drag the live board's arrows and rings in the 3D view."
 )
 
 
