@@ -184,3 +184,27 @@ def test_a_forearm_resting_on_points_labelled_object_does_not_hide_the_fingertip
     assert np.linalg.norm(tip.anchor - contact) < 0.0008
     # with the seeds limited to the nearest 10 mm band (the old rule) the fingertip is not found
     assert find_fingertip(obj2, hand2, seed_reach_m=0.0) is None
+
+
+def test_a_touch_begins_near_the_surface_and_ends_above_the_touch_gap():
+    # the analytic capsule at known gaps, frame after frame at 10 Hz (method anchor: a touch is
+    # a contact point). Descending 1.0 mm above: not yet a touch (it begins under 0.75 mm);
+    # 0.3 mm: a touch, which goes on at 1.0 mm (under touch_gap_m, 1.5 mm) and ends at 2.0 mm;
+    # back at 1.0 mm it does not begin again. Without a hand the touch ends as well.
+    scenes = {g: seen_from(30.0, gap_m=g) for g in (0.001, 0.0003, 0.002)}
+    measured = {g: find_fingertip(o, h).gap_m for g, (o, h, _, _) in scenes.items()}
+    assert measured[0.001] == pytest.approx(0.001, abs=2e-4)  # the fit sees the true gap
+    cfg = EstimatorConfig(method="anchor")
+    assert cfg.touch_start_gap_m < measured[0.001] < cfg.touch_gap_m
+    est = ContactEstimator(cfg)
+    touched = []
+    for k, g in enumerate((0.001, 0.0003, 0.001, 0.002, 0.001, 0.0003, None, 0.001)):
+        obj, hand = (scenes[g][0], scenes[g][1]) if g is not None else (scenes[0.001][0], np.zeros((0, 3)))
+        touched.append(len(est.step(k, 0.1 * k, obj, np.full(len(obj), 22.0), hand)) == 1)
+    assert touched == [False, True, True, False, False, True, False, False]
+    # with the start limit at the touch gap (no hysteresis) the descending frame reads as a touch
+    flat = ContactEstimator(EstimatorConfig(method="anchor", touch_start_gap_m=cfg.touch_gap_m))
+    obj, hand = scenes[0.001][0], scenes[0.001][1]
+    assert len(flat.step(0, 0.0, obj, np.full(len(obj), 22.0), hand)) == 1
+    with pytest.raises(ValueError, match="touch_start_gap_m"):
+        EstimatorConfig(touch_start_gap_m=0.002)

@@ -169,9 +169,10 @@ def sim_paths(sim_recording):
         paper = {"min_footprint_visible": 0.0} if refines == "both" else {}
         cfg = EstimatorConfig(method="spatiotemporal", smooth_track=smooth, heat_refines=refines, **paper)
         out["truth", key] = contact_path_from_points(run(fr, cfg), [f[0] for f in fr], rec.rig, cfg)
-    # the paper's configuration (ring anchors, Eq. 2's point): the smoother against divergence
+    # the paper's configuration (ring anchors, Eq. 2's point): the smoother (what it is made for,
+    # not the default) against divergence
     for key, method in (("spatiotemporal_ring", "spatiotemporal"), ("divergence_ring_both", "divergence")):
-        cfg = EstimatorConfig(method=method, anchor_method="ring", heat_refines="both")
+        cfg = EstimatorConfig(method=method, anchor_method="ring", heat_refines="both", smooth_track=True)
         out["truth", key] = contact_path_from_points(run(fr, cfg), [f[0] for f in fr], rec.rig, cfg)
     return rec, out
 

@@ -31,10 +31,10 @@ def _empty_path(stats: EstimatorStats, n_points: int = 0) -> ContactPath:
 def test_a_hover_says_how_far_above_the_fingertip_stayed():
     st = EstimatorStats(frames=50, frames_with_hand=40, frames_with_fingertip=30, lowest_gap_m=0.0051)
     reason = shortfall_reason(_empty_path(st))
-    gap_mm = 1e3 * EstimatorConfig().touch_gap_m
+    assert EstimatorConfig().touch_start_gap_m == 0.00075
     assert reason.startswith(
-        f"the hand never touched the object: the fitted fingertip stayed at least 5.1 mm above the surface "
-        f"(a touch is a gap under {gap_mm:.1f} mm): 50 frames, 40 with a hand, 30 with a fingertip, 0 with a touch"
+        "the hand never touched the object: the fitted fingertip stayed at least 5.1 mm above the surface "
+        "(a touch begins at a gap under 0.75 mm): 50 frames, 40 with a hand, 30 with a fingertip, 0 with a touch"
     )
 
 

@@ -45,6 +45,17 @@ class EstimatorConfig:
         touch on simulated strokes) is not yet touching; the gap of a resting fingertip
         scatters by 0.3 mm about its indentation (0 for a rigid tip, -0.7 to -1.7 mm on the
         simulated strokes: the tip presses into the surface by a^2 / 2r).
+    touch_start_gap_m:
+        ``fingertip``: a touch *begins* only below this gap, and then goes on while the gap
+        stays below ``touch_gap_m`` (hysteresis). Default 0.75 mm. The frame before a
+        touch-down shows the descending finger 1.2-2.5 mm above the surface on the simulated
+        line experiment and 0.4-0.9 mm on held-out-like recordings at 20 fps; at 1.5 mm those
+        read as touches, a frame early, with the contact point where the finger hovered. The
+        first frame of a touch reads at most 0.23 mm on those recordings and below -0.17 mm on
+        the stroke corpus, and a touching finger rarely reads more than 0.3 mm (held-out-like
+        recordings: maximum 0.30 mm over 662 frames); above 0.75 mm mid-stroke the hysteresis
+        keeps the touch. A touch also ends when the hand leaves, or after ``pair_max_gap_s``
+        without one.
     finger_radius_bounds_m:
         ``fingertip``: allowed range of the fitted finger radius (adult index fingers have 6 to
         11 mm; (4, 14) mm leaves room for a glove).
@@ -269,8 +280,19 @@ class EstimatorConfig:
         Method ``spatiotemporal`` only: smooth the sequence of contact points along the
         anchors' motion (``smoothing.py``: the contact point's offset from its frame's anchor
         is a slowly drifting random walk observed with the posterior's scatter; a fixed-lag
-        Rauch-Tung-Striebel smoother). Default True: on simulated lines it removes most of the
-        along-track scatter of the cooling-based points (step-length std 1.4 -> 0.6 mm).
+        Rauch-Tung-Striebel smoother). Default False. The model is made for an anchor with a
+        large steady bias and little scatter (the ``ring``'s centroid, 8-9 mm beside the
+        finger): it keeps each frame's anchor and averages the offset. A fingertip anchor seen
+        near the surface normal scatters by 0.5-1 mm from frame to frame, and the smoother puts
+        that scatter back into every point, where the frame's own fusion of the anchor and the
+        time-averaged ridge weighs it down. Held-out-like recordings seen 0-25 degrees off the
+        normal (classical labels, nine recordings): mean deviation 0.22 mm unsmoothed against
+        0.34 mm smoothed (an arc at 15 degrees: 0.24 against 0.53 mm), and spatiotemporal at
+        least 20 % better than divergence on all nine unsmoothed, on four smoothed. On the
+        simulated cell's 53 degrees (line experiment, seeds 300-309) smoothing gains 0.01 mm
+        (0.157 against 0.169 mm). With the fingertip anchor the offset is across the track
+        only, so the step-length std is the same either way; the unsmoothed method's latency
+        is the cooling window alone (1 s, not 1.5 s).
     track_drift_m2_s:
         q of that model, the variance growth of the offset per second. Default 1e-6 m^2/s
         (1 mm after 1 s): the anchor's occlusion bias is set by the finger's pose relative to
@@ -306,6 +328,7 @@ class EstimatorConfig:
     method: str = "divergence"
     anchor_method: str = "fingertip"
     touch_gap_m: float = 0.0015
+    touch_start_gap_m: float = 0.00075
     finger_radius_bounds_m: tuple[float, float] = (0.004, 0.014)
     ring_inner_m: float = 0.003
     ring_outer_m: float = 0.010
@@ -353,7 +376,7 @@ class EstimatorConfig:
     heat_sigma_m: float | None = None
     travel_chord_m: float = 0.003
     lateral_slab_m: float = 0.006
-    smooth_track: bool = True
+    smooth_track: bool = False
     track_drift_m2_s: float = 1e-6
     track_noise_m: float = 0.0005
     track_lag_s: float = 0.5
@@ -384,6 +407,7 @@ class EstimatorConfig:
             )
         positive = (
             "touch_gap_m",
+            "touch_start_gap_m",
             "hidden_max_sigma_m",
             "travel_chord_m",
             "region_max_age_s",
@@ -407,6 +431,11 @@ class EstimatorConfig:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and value > 0):
                 raise ValueError(f"EstimatorConfig.{name} must be a positive number, got {value!r}")
+        if self.touch_start_gap_m > self.touch_gap_m:
+            raise ValueError(
+                f"EstimatorConfig.touch_start_gap_m ({self.touch_start_gap_m!r}) must not exceed "
+                f"touch_gap_m ({self.touch_gap_m!r}): a touch begins below the first and ends above the second"
+            )
         non_negative = (
             "ring_inner_m",
             "candidate_tolerance_spacings",

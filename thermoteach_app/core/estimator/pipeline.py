@@ -23,8 +23,9 @@ Per method:
     Like ``divergence``, plus the cooling rate dT/dt of each candidate point, followed by its
     depth pixel (static object and sensor; nearest neighbour without pixels) in the frames during
     ``cooling_window_s`` after i, and the Laplacian averaged over those frames; decided when the
-    window has passed. Then (``smooth_track``) the sequence of points is smoothed along the
-    anchors' motion by a fixed-lag RTS smoother (``smoothing.py``): a latency of
+    window has passed: a latency of ``cooling_window_s``. Optionally (``smooth_track``, off by
+    default: made for the ring anchor) the sequence of points is smoothed along the anchors'
+    motion by a fixed-lag RTS smoother (``smoothing.py``): a latency of
     ``cooling_window_s + track_lag_s`` in all.
 
 The numba kernels run with ``numba_threads`` threads during a step (``_threads.py``).
@@ -341,6 +342,8 @@ class ContactEstimator:
         #: "touch", "hover" (a fingertip above the surface), "unseen" (a hand, no fingertip)
         #: or "none" (no hand): the last frame's verdict
         self._verdict = "none"
+        #: time of the last frame judged a touch while the touch goes on (``touch_start_gap_m``)
+        self._touch_time_s: float | None = None
         cfg = self.config
         if cfg.method == "spatiotemporal" and cfg.smooth_track:
             from thermoteach_app.core.estimator.smoothing import FixedLagSmoother
@@ -465,7 +468,7 @@ class ContactEstimator:
                 # no later point can join the track: release it now rather than at finish()
                 out += self._smoother.expire(time_s, cfg.pair_max_gap_s + cfg.cooling_window_s)
         anchor = self._find_anchor(
-            geometry if geometry is not None and cfg.anchor_method == "fingertip" else obj, hand
+            geometry if geometry is not None and cfg.anchor_method == "fingertip" else obj, hand, time_s
         )
         self._last_anchor = anchor
         self.stats.frames += 1
@@ -657,8 +660,16 @@ class ContactEstimator:
                 return True
         return False
 
-    def _find_anchor(self, obj: NDArray[np.float64], hand: NDArray[np.float64]) -> Anchor | None:
-        """The anchor of the frame (``anchor_method``), searched near the last one first."""
+    def _find_anchor(
+        self, obj: NDArray[np.float64], hand: NDArray[np.float64], time_s: float
+    ) -> Anchor | None:
+        """The anchor of the frame (``anchor_method``), searched near the last one first.
+
+        ``fingertip``: a touch begins below ``touch_start_gap_m`` and goes on below
+        ``touch_gap_m`` (hysteresis: the descending finger's last frame above the surface is
+        not a touch); it ends with a fitted tip at or above ``touch_gap_m``, a frame without a
+        hand, or ``pair_max_gap_s`` without a touch (the fingertip hidden meanwhile).
+        """
         cfg = self.config
         last = None if self._last_anchor is None else self._last_anchor.position
         if cfg.anchor_method == "fingertip":
@@ -673,8 +684,18 @@ class ContactEstimator:
                 self.stats.frames_with_fingertip += 1
                 low = self.stats.lowest_gap_m
                 self.stats.lowest_gap_m = float(tip.gap_m) if low is None else min(low, float(tip.gap_m))
-            if tip is None or not tip.gap_m < cfg.touch_gap_m:
+            if len(hand) == 0 or (
+                self._touch_time_s is not None and time_s - self._touch_time_s > cfg.pair_max_gap_s
+            ):
+                self._touch_time_s = None
+            if tip is None:
                 return None
+            limit = cfg.touch_gap_m if self._touch_time_s is not None else cfg.touch_start_gap_m
+            if not tip.gap_m < limit:
+                if not tip.gap_m < cfg.touch_gap_m:
+                    self._touch_time_s = None  # lifted (or hovering): the next touch begins anew
+                return None
+            self._touch_time_s = time_s
             self._verdict = "touch"
             return Anchor(
                 position=tip.anchor,

@@ -34,9 +34,13 @@ def shortfall_reason(path: ContactPath) -> str | None:
         why = "no hand was seen (segmentation found no hand points)"
     elif touch == 0:
         est = path.parameters.get("estimator")
-        gap = est.get("touch_gap_m") if isinstance(est, dict) else None
+        gap = None
+        if isinstance(est, dict):
+            gap = est.get("touch_start_gap_m", est.get("touch_gap_m"))
         limit = (
-            f" (a touch is a gap under {1e3 * float(gap):.1f} mm)" if isinstance(gap, (int, float)) else ""
+            f" (a touch begins at a gap under {1e3 * float(gap):.2g} mm)"
+            if isinstance(gap, (int, float))
+            else ""
         )
         low = st.get("lowest_gap_m")
         if low is not None:
