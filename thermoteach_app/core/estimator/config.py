@@ -287,8 +287,9 @@ class EstimatorConfig:
         that scatter back into every point, where the frame's own fusion of the anchor and the
         time-averaged ridge weighs it down. Held-out-like recordings seen 0-25 degrees off the
         normal (classical labels, nine recordings): mean deviation 0.22 mm unsmoothed against
-        0.34 mm smoothed (an arc at 15 degrees: 0.24 against 0.53 mm), and spatiotemporal at
-        least 20 % better than divergence on all nine unsmoothed, on four smoothed. On the
+        0.34 mm smoothed (an arc at 15 degrees: 0.23 against 0.53 mm), and spatiotemporal at
+        least 20 % better than divergence on eight of the nine unsmoothed (19 % on the ninth),
+        on four smoothed. On the
         simulated cell's 53 degrees (line experiment, seeds 300-309) smoothing gains 0.01 mm
         (0.157 against 0.169 mm). With the fingertip anchor the offset is across the track
         only, so the step-length std is the same either way; the unsmoothed method's latency
