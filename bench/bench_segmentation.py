@@ -16,7 +16,11 @@ Prints, all on scenes whose seeds (>= 1e6) no training run draws:
 4. time per full-resolution frame (1280 x 1024) and per 100k points: the shipped network with
    its two passes, the same network on 100k points in one pass, a paper-sized RandLA-Net
    (five levels 16-512, k = 16; untrained: timing only) on the same 100k points, and the
-   classical segmentation; torch threads as given (``--threads``).
+   classical segmentation; torch threads as given (``--threads``);
+5. a stream at half resolution (the live view's: 30 consecutive frames at 10 Hz through the
+   touch-down): the two-pass segmentation of every frame against :class:`TrackingSegmenter`
+   (the fine pass around the last frame's hand, the whole cloud every 5th frame), timed frame
+   by frame in turn, with both one's hand and object IoU against the simulator's truth.
 
 The classical segmentation keeps a background model over a stream: it is fed every 4th frame
 of the scene before the frame scored, as ``process`` would feed it every frame.
@@ -40,6 +44,7 @@ from thermoteach_app.core.segmentation.network import (
     RandLANet,
     RandLANetConfig,
     SegmentationModel,
+    TrackingSegmenter,
 )
 from thermoteach_app.core.segmentation.training import HELD_OUT_SEED_START, scene_config
 from thermoteach_app.core.sensors.simulated.cell import SimulatedCell
@@ -148,7 +153,7 @@ def main() -> None:
     ap.add_argument("--ablation", nargs="*", default=[], metavar="NAME=FILE")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--skip", nargs="*", default=[], choices=("miou", "hard", "speed"))
+    ap.add_argument("--skip", nargs="*", default=[], choices=("miou", "hard", "speed", "stream"))
     args = ap.parse_args()
     import torch
 
@@ -258,6 +263,44 @@ def main() -> None:
         print(
             f"peak RSS: {r0:.0f} MB after the shipped network's first frame, {r1:.0f} MB after its runs, "
             f"{r2:.0f} MB after the paper-sized one"
+        )
+
+    if "stream" not in args.skip:
+        m = models["network xyzrgbt"]
+        cell = SimulatedCell(SimulationConfig(seed=HELD_OUT_SEED_START + 9, depth_scale=0.5, rgb_scale=0.5))
+        start = max(0, int(round((cell.config.hover_s + 0.2) * cell.config.frame_rate_hz)))
+        stream = []
+        for i in range(start, min(cell.n_frames, start + 30)):
+            frame, truth = cell.render_with_truth(i)
+            c = fuse_frame(frame, cell.rig)
+            stream.append((c, truth_labels(c, truth.labels)))
+        tracker = TrackingSegmenter(m)
+        m.segment(stream[0][0])  # warm
+        wall = {"two passes": [], "tracking": []}
+        cpu = {"two passes": [], "tracking": []}
+        ious = {"two passes": [], "tracking": []}
+        for c, want in stream:
+            for name, fn in (("two passes", m.segment), ("tracking", tracker)):
+                t, p = time.perf_counter(), time.process_time()
+                got = fn(c)
+                wall[name].append(time.perf_counter() - t)
+                cpu[name].append(time.process_time() - p)
+                ious[name].append([iou(got, want, Label.HAND), iou(got, want, Label.OBJECT)])
+        print(
+            f"\n5. a stream at half resolution ({len(stream)} frames from the touch-down, about "
+            f"{len(stream[0][0])} points each): mean per frame"
+        )
+        for name in wall:
+            w, p, q = np.mean(wall[name]), np.mean(cpu[name]), np.array(ious[name])
+            print(
+                f"{name:<12} wall {w:.3f} s ({1 / w:.1f} frames/s), CPU {p:.3f} s, worst frame wall "
+                f"{max(wall[name]):.3f} s; hand IoU mean {q[:, 0].mean():.3f} (min {q[:, 0].min():.3f}), "
+                f"object IoU mean {q[:, 1].mean():.3f}"
+            )
+        print(
+            f"tracking / two passes: wall x{np.mean(wall['tracking']) / np.mean(wall['two passes']):.2f}, "
+            f"CPU x{np.mean(cpu['tracking']) / np.mean(cpu['two passes']):.2f}; "
+            f"{tracker.full_passes} full and {tracker.tracked_passes} tracked passes"
         )
 
 

@@ -106,4 +106,21 @@ def test_the_live_estimate_hands_its_fused_frames_to_the_live_cloud(take):
     assert snap is not None and snap.frame_index == f.index and len(snap) <= 5000
     assert set(snap.stage_s) == {"fusion", "segmentation", "estimator"}
     with pytest.raises(ValueError, match="segmentation"):
-        LiveCloud(rig, segmentation="network")
+        LiveCloud(rig, segmentation="magic")
+
+
+def test_the_live_cloud_with_the_network_labels_the_hand_as_the_truth(take):
+    pytest.importorskip("torch")
+    rig, frames = take
+    live = LiveCloud(rig, segmentation="network", max_points=10**7)
+    tracker = live._segmenter
+    # frames in order through the touch: the first a whole-cloud pass, then the tracked ones
+    for f, t in frames[len(frames) // 2 - 3 : len(frames) // 2 + 1]:
+        live.submit(f, t)
+        snap = live.process_pending()
+        cloud = fuse_frame(f, rig)
+        want = segment(cloud, "truth", truth_pixel_labels=t.labels) == int(Label.HAND)
+        got = snap.labels == int(Label.HAND)
+        assert snap.n_fused == len(cloud) and len(snap) == len(cloud)
+        assert np.sum(got & want) / np.sum(got | want) > 0.9
+    assert tracker.full_passes == 1 and tracker.tracked_passes == 3

@@ -156,7 +156,8 @@ class LiveCloud:
     rig:
         The rig of the frames (fusion).
     segmentation:
-        ``"classical"``, or ``"truth"`` to use the simulator's labels when a frame has them.
+        ``"classical"``, ``"truth"`` to use the simulator's labels when a frame has them, or
+        ``"network"`` (the shipped RandLA-Net around the last frame's hand).
     max_points:
         Points a snapshot carries at most.
 
@@ -172,17 +173,15 @@ class LiveCloud:
     def __init__(
         self, rig: Rig, segmentation: str = "classical", max_points: int = DEFAULT_MAX_POINTS
     ) -> None:
-        if segmentation not in ("classical", "truth"):
-            raise ValueError(f"segmentation must be 'classical' or 'truth', got {segmentation!r}")
         if max_points < 1:
             raise ValueError(f"max_points must be at least 1, got {max_points}")
-        from thermoteach_app.core.segmentation import ClassicalSegmenter
+        from thermoteach_app.core.live_estimate import live_segmenter
 
         self.rig = rig
         self.segmentation = segmentation
         self.max_points = int(max_points)
         self.laplacian = False
-        self._segmenter = ClassicalSegmenter()
+        self._segmenter = live_segmenter(segmentation)
         self._lock = threading.Lock()
         self._pending: tuple[Any, ...] | None = None
         self._done = 0

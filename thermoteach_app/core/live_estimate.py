@@ -82,6 +82,28 @@ def project_to_camera(points_sensor_m: NDArray[np.floating], rig: Rig, camera: s
     return uv
 
 
+LIVE_SEGMENTATIONS: tuple[str, ...] = ("classical", "truth", "network")
+"""The segmentations of the live stages (:class:`LiveEstimate`, ``LiveCloud``)."""
+
+
+def live_segmenter(segmentation: str) -> Any:
+    """The stream's segmenter for ``segmentation`` (one of :data:`LIVE_SEGMENTATIONS`).
+
+    A ``ClassicalSegmenter`` (its background model grows over the stream; also the fallback of
+    ``"truth"`` for frames without labels), or for ``"network"`` a ``TrackingSegmenter`` of the
+    shipped weights (torch is imported only then).
+    """
+    if segmentation not in LIVE_SEGMENTATIONS:
+        raise ValueError(f"segmentation must be one of {', '.join(LIVE_SEGMENTATIONS)}, got {segmentation!r}")
+    if segmentation == "network":
+        from thermoteach_app.core.segmentation.network import TrackingSegmenter
+
+        return TrackingSegmenter()
+    from thermoteach_app.core.segmentation import ClassicalSegmenter
+
+    return ClassicalSegmenter()
+
+
 def fuse_and_label(
     frame: Frame, truth: FrameTruth | None, rig: Rig, segmentation: str, segmenter: Any
 ) -> tuple[FusedCloud, NDArray[np.int8], dict[str, float]]:
@@ -89,7 +111,9 @@ def fuse_and_label(
 
     ``segmentation`` ``"truth"`` uses the simulator's labels when the frame has them, else (and
     for ``"classical"``) the stream's ``segmenter`` (a ``ClassicalSegmenter``, whose background
-    model grows frame by frame): the rule of the processing after Stop.
+    model grows frame by frame): the rule of the processing after Stop. ``"network"``: the
+    stream's ``segmenter`` is a :class:`~thermoteach_app.core.segmentation.network.TrackingSegmenter`
+    (the network around the last frame's hand, the whole cloud every few frames).
     """
     from thermoteach_app.core.fusion import fuse_frame
     from thermoteach_app.core.segmentation import segment
@@ -98,8 +122,11 @@ def fuse_and_label(
     cloud = fuse_frame(frame, rig)
     t1 = time.perf_counter()
     labels_px = None if truth is None else truth.labels
-    method = "truth" if segmentation == "truth" and labels_px is not None else "classical"
-    labels = segment(cloud, method, truth_pixel_labels=labels_px, segmenter=segmenter)
+    if segmentation == "network":
+        labels = segmenter(cloud)
+    else:
+        method = "truth" if segmentation == "truth" and labels_px is not None else "classical"
+        labels = segment(cloud, method, truth_pixel_labels=labels_px, segmenter=segmenter)
     return cloud, labels, {"fusion": t1 - t0, "segmentation": time.perf_counter() - t1}
 
 
@@ -113,8 +140,9 @@ class LiveEstimate:
     config:
         The estimator's parameters (default: the product's).
     segmentation:
-        ``"classical"``, or ``"truth"`` to use the simulator's labels when a frame has them
-        (the same rule as the processing after Stop; the classical one for frames without).
+        ``"classical"``, ``"truth"`` to use the simulator's labels when a frame has them
+        (the same rule as the processing after Stop; the classical one for frames without),
+        or ``"network"`` (the shipped RandLA-Net, :func:`live_segmenter`).
     """
 
     points_changed = Signal(object)
@@ -122,17 +150,14 @@ class LiveEstimate:
     def __init__(
         self, rig: Rig, config: EstimatorConfig | None = None, segmentation: str = "classical"
     ) -> None:
-        if segmentation not in ("classical", "truth"):
-            raise ValueError(f"segmentation must be 'classical' or 'truth', got {segmentation!r}")
         from thermoteach_app.core.estimator.config import EstimatorConfig
         from thermoteach_app.core.estimator.pipeline import ContactEstimator
-        from thermoteach_app.core.segmentation import ClassicalSegmenter
 
         self.rig = rig
         self.config = config or EstimatorConfig()
         self.segmentation = segmentation
         self._estimator = ContactEstimator(self.config)
-        self._segmenter = ClassicalSegmenter()
+        self._segmenter = live_segmenter(segmentation)
         self._lock = threading.Lock()
         self._pending: tuple[Frame, FrameTruth | None] | None = None
         self._points: list[ContactPoint] = []

@@ -44,7 +44,8 @@ class ProcessingConfig:
         Estimator method (``EstimatorConfig.method``).
     segmentation:
         ``"auto"`` (the recording's truth labels when every frame has them, i.e. a simulated
-        take; the classical segmentation otherwise), ``"classical"`` or ``"truth"``.
+        take; the classical segmentation otherwise), ``"classical"``, ``"truth"`` or
+        ``"network"`` (the shipped RandLA-Net; live, :func:`live_segmentation`).
     robot_model:
         UR model the path is planned for.
     plan:
@@ -105,6 +106,20 @@ def choose_segmentation(recording: Any, requested: str = "auto") -> str:
         return requested
     n = len(recording)
     return "truth" if n > 0 and recording.frames_with_truth == n and _has_labels(recording) else "classical"
+
+
+def live_segmentation(requested: str = "auto") -> str:
+    """The live stages' segmentation for a take processed with ``requested``.
+
+    ``"auto"`` and ``"truth"`` give ``"truth"`` (the simulator's labels where a frame has them,
+    the classical segmentation where not: the rule of :func:`choose_segmentation` frame by
+    frame); ``"classical"`` and ``"network"`` themselves.
+    """
+    if requested in ("classical", "network"):
+        return requested
+    if requested in ("auto", "truth"):
+        return "truth"
+    raise ValueError(f"unknown segmentation {requested!r}: auto, classical, truth or network")
 
 
 def _has_labels(recording: Any) -> bool:

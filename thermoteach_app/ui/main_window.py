@@ -41,6 +41,7 @@ from thermoteach_app.core.teach_processing import (
     ProcessingCancelled,
     ProcessingConfig,
     TakeResult,
+    live_segmentation,
     process_take,
     restore_take,
 )
@@ -738,7 +739,7 @@ class MainWindow(QMainWindow):
         if rig is None:
             return
         # the rule of the processing after Stop: the simulator's labels where it has them
-        segmentation = "classical" if self.processing.segmentation == "classical" else "truth"
+        segmentation = live_segmentation(self.processing.segmentation)
         live = LiveEstimate(rig, EstimatorConfig(method=self.processing.method), segmentation)
         if self._cloud is not None:
             live.on_fused = self._cloud.submit_fused  # the 3D view shows the frames it fuses
@@ -782,7 +783,7 @@ class MainWindow(QMainWindow):
         rig = getattr(spec.sensor, "rig", None)
         if rig is None:
             return
-        segmentation = "classical" if self.processing.segmentation == "classical" else "truth"
+        segmentation = live_segmentation(self.processing.segmentation)
         cloud = LiveCloud(rig, segmentation)
         cloud.laplacian = view.mode == "laplacian"
         bind(self, cloud.cloud_changed, self._on_live_cloud)

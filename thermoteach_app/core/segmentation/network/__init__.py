@@ -6,7 +6,9 @@
 * :mod:`.sampling`: voxel subsampling and carrying labels back to every point;
 * :mod:`.weights`: weights files with their metadata record;
 * :mod:`.inference`: :class:`SegmentationModel` and :func:`segment_network` (two passes: the
-  whole cloud coarsely, then the region around the hand finely).
+  whole cloud coarsely, then the region around the hand finely) and
+  :class:`TrackingSegmenter` (a stream: the fine pass around the last frame's hand, the whole
+  cloud only now and then).
 
 Training (which needs the simulator) lives in :mod:`thermoteach_app.core.segmentation.training`,
 outside this package, so that inference never imports the simulator.
@@ -20,6 +22,7 @@ from thermoteach_app.core.segmentation.network.features import (
 from thermoteach_app.core.segmentation.network.inference import (
     InferenceConfig,
     SegmentationModel,
+    TrackingSegmenter,
     segment_network,
     shipped_model,
 )
@@ -40,6 +43,7 @@ __all__ = [
     "RandLANet",
     "RandLANetConfig",
     "SegmentationModel",
+    "TrackingSegmenter",
     "WeightsError",
     "ambient_estimate_c",
     "point_features",

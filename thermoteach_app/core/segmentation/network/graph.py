@@ -42,11 +42,13 @@ def level_sizes(n: int, levels: int, ratio: int) -> list[int]:
     return sizes
 
 
-def _knn(tree_xyz: NDArray[np.float32], query: NDArray[np.float32], k: int) -> NDArray[np.int64]:
+def _knn(
+    tree_xyz: NDArray[np.float32], query: NDArray[np.float32], k: int, workers: int = 1
+) -> NDArray[np.int64]:
     from scipy.spatial import cKDTree
 
     kk = min(k, len(tree_xyz))
-    _, idx = cKDTree(tree_xyz).query(query, k=kk, workers=1)
+    _, idx = cKDTree(tree_xyz).query(query, k=kk, workers=workers)
     idx = np.asarray(idx, dtype=np.int64).reshape(len(query), kk)
     if kk < k:  # fewer points than neighbours: repeat the nearest ones
         idx = np.concatenate([idx, np.repeat(idx[:, :1], k - kk, axis=1)], axis=1)
@@ -54,7 +56,12 @@ def _knn(tree_xyz: NDArray[np.float32], query: NDArray[np.float32], k: int) -> N
 
 
 def build_pyramid(
-    xyz: NDArray[np.floating], levels: int, k: int, ratio: int, rng: np.random.Generator
+    xyz: NDArray[np.floating],
+    levels: int,
+    k: int,
+    ratio: int,
+    rng: np.random.Generator,
+    workers: int = 1,
 ) -> Pyramid:
     """The neighbour, pooling and upsampling indices of every level for one point set.
 
@@ -66,6 +73,9 @@ def build_pyramid(
         Depth, neighbours per point and downsampling factor of the network.
     rng:
         Source of the random downsampling.
+    workers:
+        Threads of the neighbour queries (``cKDTree.query``): 1 where pyramids are built in
+        parallel processes (training), the torch thread count at inference.
     """
     pts = np.asarray(xyz, dtype=np.float32)
     if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0:
@@ -76,11 +86,11 @@ def build_pyramid(
     out = Pyramid(order, [], [], [], [])
     for i in range(levels):
         cur = pts[: sizes[i]]
-        neigh = _knn(cur, cur, k)
+        neigh = _knn(cur, cur, k, workers)
         out.xyz.append(cur)
         out.neigh.append(neigh)
         out.pool.append(neigh[: sizes[i + 1]])
-        out.up.append(_knn(pts[: sizes[i + 1]], cur, 1)[:, 0])
+        out.up.append(_knn(pts[: sizes[i + 1]], cur, 1, workers)[:, 0])
     return out
 
 

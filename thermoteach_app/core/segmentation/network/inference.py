@@ -164,7 +164,10 @@ class SegmentationModel:
             return np.empty(0, np.int8)
         cfg = self.net.config
         xyz, feats = point_features(cloud, self.features, ambient_c)
-        pyr = build_pyramid(xyz, len(cfg.widths), cfg.k, cfg.ratio, np.random.default_rng(seed))
+        # the neighbour queries on as many threads as torch has (the product's setting)
+        pyr = build_pyramid(
+            xyz, len(cfg.widths), cfg.k, cfg.ratio, np.random.default_rng(seed), torch.get_num_threads()
+        )
         xs, ne, po, up = to_tensors([pyr], self.device)
         f = torch.from_numpy(feats[pyr.order][None]).to(self.device)
         with torch.inference_mode():
@@ -189,10 +192,138 @@ class SegmentationModel:
         hand = labels == int(Label.HAND)
         if not hand.any():
             return labels
-        roi = np.flatnonzero(box_mask(cloud.xyz, cloud.xyz[hand], inf.roi_margin_m))
+        self.refine_in_box(cloud, labels, cloud.xyz[hand], ambient, rng)
+        return labels
+
+    def refine_in_box(
+        self,
+        cloud: FusedCloud,
+        labels: NDArray[np.int8],
+        hand_xyz: NDArray[np.floating],
+        ambient_c: float,
+        rng: np.random.Generator,
+    ) -> NDArray[np.int64]:
+        """Pass 2: label the points in the box around ``hand_xyz`` grown by ``roi_margin_m``, in place.
+
+        Returns the indices of the points the pass labelled (the box's).
+        """
+        inf = self.inference
+        roi = np.flatnonzero(box_mask(cloud.xyz, hand_xyz, inf.roi_margin_m))
+        if len(roi) == 0:
+            return roi
         fine = voxel_sample(cloud.xyz[roi], inf.roi_voxel_m, inf.roi_max_points, rng)
         sub = cloud.subset(roi[fine.keep])
-        labels[roi] = fine.carry(self.predict(sub, ambient, inf.seed + 1))
+        labels[roi] = fine.carry(self.predict(sub, ambient_c, inf.seed + 1))
+        return roi
+
+
+class TrackingSegmenter:
+    """The network on a stream from a static sensor: the whole-cloud pass only now and then.
+
+    :meth:`SegmentationModel.segment` runs the coarse pass over the whole cloud to find the
+    hand, then the fine pass in the box around it. In a stream the hand moves a few
+    millimetres between frames and the rest of the scene does not move at all (the same
+    assumption as the estimator's: a static sensor and work object), so between full passes
+    the fine pass runs in the box around the previous frame's hand (grown by the same
+    ``roi_margin_m``), and every other point keeps the label its depth pixel had at the last
+    full pass (object or background; a pixel the hand covered then takes the label it last
+    had without the hand, or background).
+
+    A full pass runs on the first frame, every ``full_every`` frames, after a frame without a
+    hand or with fewer than half the hand points of the frame before, after a frame whose hand
+    came within ``edge_margin_m`` of the box's faces (it may reach beyond the box), and when
+    the depth image grows (another sensor mode).
+
+    Parameters
+    ----------
+    model:
+        The segmentation model (default: the shipped weights).
+    full_every:
+        A full pass at least every this many frames (default 5: half a second at 10 Hz, in
+        which a hand entering the view from outside the box is found).
+    edge_margin_m:
+        Hand points this near a face of the box ask for a full pass at the next frame.
+        Default 15 mm: a third of the 45 mm margin, three frames of a hand moving 50 mm/s at
+        10 Hz.
+    """
+
+    def __init__(
+        self, model: SegmentationModel | None = None, full_every: int = 5, edge_margin_m: float = 0.015
+    ) -> None:
+        if full_every < 1:
+            raise ValueError(f"full_every must be at least 1, got {full_every}")
+        self.model = model or shipped_model()
+        if not 0 <= edge_margin_m < self.model.inference.roi_margin_m:
+            raise ValueError(
+                f"edge_margin_m must lie in [0, roi_margin_m = {self.model.inference.roi_margin_m}), "
+                f"got {edge_margin_m}"
+            )
+        self.full_every = int(full_every)
+        self.edge_margin_m = float(edge_margin_m)
+        #: the last non-hand label of each depth pixel (-1: never seen without the hand)
+        self._static: NDArray[np.int8] | None = None
+        self._hand: NDArray[np.float64] | None = None  # the last frame's hand points
+        self._since_full = 0
+        self._full_next = True
+        self.full_passes = 0
+        self.tracked_passes = 0
+
+    def reset(self) -> None:
+        """Forget the stream (the next frame gets a full pass)."""
+        self._static = None
+        self._hand = None
+        self._full_next = True
+
+    def __call__(self, cloud: FusedCloud) -> NDArray[np.int8]:
+        """(N,) int8 labels of every point of the stream's next frame."""
+        if len(cloud) == 0:
+            self._full_next = True
+            return np.empty(0, np.int8)
+        pixels = cloud.pixel_index
+        size = int(pixels.max()) + 1
+        if self._static is None or len(self._static) < size:
+            grown = np.full(size, -1, np.int8)
+            if self._static is not None:
+                grown[: len(self._static)] = self._static
+            if self._static is not None and self._static.size:
+                self._full_next = True  # a larger image than before: another sensor mode
+            self._static = grown
+        full = self._full_next or self._hand is None or self._since_full + 1 >= self.full_every
+        inf = self.model.inference
+        rng = np.random.default_rng(inf.seed)
+        if full:
+            labels = self.model.segment(cloud)
+            self.full_passes += 1
+            self._since_full = 0
+        else:
+            assert self._hand is not None
+            known = self._static[pixels]
+            labels = np.where(known >= 0, known, int(Label.BACKGROUND)).astype(np.int8)
+            self.model.refine_in_box(cloud, labels, self._hand, ambient_estimate_c(cloud), rng)
+            self.tracked_passes += 1
+            self._since_full += 1
+        hand = labels == int(Label.HAND)
+        if full:
+            self._static[pixels[~hand]] = labels[~hand]
+        self._full_next = False
+        if not hand.any():
+            self._hand = None
+            self._full_next = True
+            return labels
+        hand_xyz = cloud.xyz[hand]
+        if not full and self._hand is not None and len(hand_xyz) < 0.5 * len(self._hand):
+            # half the hand gone in one frame: it left the box (or the view), or the pass found
+            # only stray points in a box without a hand
+            self._full_next = True
+        if not full and self._hand is not None:
+            lo = self._hand.min(axis=0) - inf.roi_margin_m + self.edge_margin_m
+            hi = self._hand.max(axis=0) + inf.roi_margin_m - self.edge_margin_m
+            # a face lies roi_margin_m beyond the last hand: a hand point within edge_margin_m
+            # of it grew that far in one frame and may reach beyond (a forearm that leaves the
+            # view does not: its extent ends at the image)
+            if not np.all((hand_xyz >= lo) & (hand_xyz <= hi)):
+                self._full_next = True
+        self._hand = hand_xyz
         return labels
 
 
