@@ -9,10 +9,13 @@ the 3D view with 300k points redraws at 20 frames per second or more.
   0.4 m S stroke resampled at 1 mm); one Right-arrow nudge of one waypoint as the page does it
   (core command -> IK of every waypoint -> checks -> the view's path meshes updated in place ->
   a render of the window), timed from the call to the end of the render; the autosave runs on
-  a worker thread as in the app. Also timed: the core alone (re-plan + re-check), the save
-  alone, and the nudge with the cloud hidden.
+  a worker thread as in the app. While edits come the view draws the cloud's level of detail
+  (at most ``INTERACTIVE_POINTS`` of its points) and the whole cloud once they pause: the
+  still render is timed too. Also timed: the core alone (re-plan + re-check), the save alone,
+  and the nudge with the cloud hidden.
 * **Redraw**: the view orbiting its camera one degree per frame (the render window's own
-  ``Render``), against a same-process baseline: a bare 300k-point mesh in VTK's off-screen
+  ``Render``), as the mouse drives it (the interaction's level of detail) and with the whole
+  cloud, against a same-process baseline: a bare 300k-point mesh in VTK's off-screen
   window. The ratio (the view's cost over the bare mesh) stays comparable across machines and
   loads; the frame rates themselves are this machine's: VTK renders in software here (Mesa
   llvmpipe on 2 shared cores), and rasterizing 300k points takes seconds per frame under load,
@@ -73,7 +76,9 @@ def main() -> int:
     page.set_edit(edit)
     view = page.view
     vendor = view.plotter.ren_win.ReportCapabilities().splitlines()
-    renderer = next((line for line in vendor if "renderer string" in line.lower()), "?").split(":")[-1].strip()
+    renderer = (
+        next((line for line in vendor if "renderer string" in line.lower()), "?").split(":")[-1].strip()
+    )
     load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
     print(f"path: {len(path)} waypoints; cloud: {view.cloud.n_points} points; {renderer}; load {load}")
     mid = len(path) // 2
@@ -109,10 +114,22 @@ def main() -> int:
             out.append(time.perf_counter() - t0)
         return out
 
-    print(f"nudge, whole (core + meshes + render):     {stats(nudges(args.nudges))}  [target 50 ms]")
+    print(
+        f"nudge, whole (core + meshes + render, cloud coarse while editing): {stats(nudges(args.nudges))}  "
+        "[target 50 ms]"
+    )
+    # the series paused: the view draws the whole cloud again (PathView3D.end_interaction)
+    t_still = []
+    for _ in range(5):
+        nudges(1)
+        t0 = time.perf_counter()
+        view.end_interaction()
+        t_still.append(time.perf_counter() - t0)
+    print(f"the still render after a series (the whole cloud):   {stats(t_still)}")
     view.set_layer("object", False)
-    print(f"nudge, the same without the 300k cloud:    {stats(nudges(args.nudges))}")
+    print(f"nudge, the same without the cloud:                   {stats(nudges(args.nudges))}")
     view.set_layer("object", True)
+    view.end_interaction()
 
     def fps(render, camera, frames: int) -> float:
         render()
@@ -123,6 +140,10 @@ def main() -> int:
         return frames / (time.perf_counter() - t0)
 
     view_fps = fps(ren_win.Render, view.plotter.renderer.GetActiveCamera(), args.frames)
+    # an orbit as the mouse drives it: VTK's StartInteractionEvent swaps in the coarse cloud
+    view.begin_interaction()
+    lod_fps = fps(ren_win.Render, view.plotter.renderer.GetActiveCamera(), args.frames)
+    view.end_interaction()
     import pyvista as pv
 
     base = pv.Plotter(off_screen=True, window_size=tuple(ren_win.GetSize()))
@@ -132,7 +153,11 @@ def main() -> int:
     base.camera_position = view.plotter.camera_position
     base_fps = fps(base.ren_win.Render, base.renderer.GetActiveCamera(), args.frames)
     base.close()
-    print(f"redraw of the view, camera orbit:          {view_fps:7.2f} frames/s  [target 20]")
+    print(
+        f"redraw of the view, camera orbit, interactive ({view.cloud_lod.n_points} points drawn): "
+        f"{lod_fps:7.2f} frames/s  [target 20]"
+    )
+    print(f"redraw of the view, camera orbit, the whole cloud: {view_fps:7.2f} frames/s")
     print(f"baseline: one bare 300k-point mesh, VTK:   {base_fps:7.2f} frames/s (this machine's floor)")
     print(f"the view's cost over the bare mesh:        {base_fps / view_fps:7.2f} x")
     while saver.busy:

@@ -119,3 +119,35 @@ def test_the_main_window_composes_the_view_and_releases_it(qtbot, make_window):
     window.close()
     assert view._closed  # the plotter is closed with the window
     window.edit_model.set(make_result(seed=2))  # the closed view no longer listens
+
+
+def test_the_cloud_is_drawn_coarser_while_the_view_moves(view, qtbot):
+    from thermoteach_app.ui.path_view import INTERACTIVE_POINTS, STILL_DELAY_MS, TEMPERATURE
+
+    model, widget = view
+    n = 3 * INTERACTIVE_POINTS + 7
+    model.set(make_result(n_obj=n))
+    assert widget.cloud_actor.visibility and not widget.cloud_lod_actor.visibility
+    # every 4th point (ceil(n / INTERACTIVE_POINTS)), with its temperature and the same colour range
+    s = model.result.scene
+    np.testing.assert_allclose(widget.cloud_lod.points, s.object_points_m[::4])
+    np.testing.assert_allclose(widget.cloud_lod.point_data[TEMPERATURE], s.object_temperature_c[::4])
+    assert widget.cloud_lod.n_points <= INTERACTIVE_POINTS
+    assert widget.cloud_lod_actor.mapper.scalar_range == widget.cloud_actor.mapper.scalar_range
+    # a camera interaction (VTK's own events, as a mouse drag sends them) swaps the two
+    widget.plotter.iren.interactor.InvokeEvent("StartInteractionEvent")
+    assert widget.interacting and widget.cloud_lod_actor.visibility and not widget.cloud_actor.visibility
+    widget.plotter.iren.interactor.InvokeEvent("EndInteractionEvent")
+    assert not widget.interacting and widget.cloud_actor.visibility and not widget.cloud_lod_actor.visibility
+    # hiding the object layer hides both
+    widget.begin_interaction()
+    widget.layer_boxes["object"].setChecked(False)
+    assert not widget.cloud_actor.visibility and not widget.cloud_lod_actor.visibility
+    widget.layer_boxes["object"].setChecked(True)
+    widget.end_interaction()
+    # a small cloud is always drawn whole
+    model.set(make_result(n_obj=500))
+    widget.begin_interaction()
+    assert widget.cloud_actor.visibility and not widget.cloud_lod_actor.visibility
+    widget.end_interaction()
+    assert STILL_DELAY_MS <= 500

@@ -26,6 +26,13 @@ moves it (and the rest of the selection with it) to the object point under the p
 indices to ``on_pick`` (the page turns them into core selection). Keys pressed in the view go
 to ``on_key`` first (the page's nudges). The interactor does not work on the offscreen
 platform (no OpenGL context): tests of this view run under Xvfb (``gui3d`` marker).
+
+While the camera moves (VTK's start and end of an interaction) and for ``STILL_DELAY_MS``
+after an edit, the cloud is drawn from every k-th of its points, at most
+``INTERACTIVE_POINTS`` of them (a level of detail, as ParaView and VTK's LOD actors do); the
+whole cloud is drawn again once the view is still. With software OpenGL (Mesa llvmpipe, no GPU)
+drawing 300k points takes about a quarter of a second, and an orbit or a held arrow key would
+otherwise lag behind the hand.
 """
 
 from __future__ import annotations
@@ -35,7 +42,7 @@ from typing import Any
 
 import numpy as np
 import pyvista as pv
-from PySide6.QtCore import QEvent, QObject, QPoint, QRect, QSize, Qt
+from PySide6.QtCore import QEvent, QObject, QPoint, QRect, QSize, Qt, QTimer
 from PySide6.QtGui import QKeyEvent, QMouseEvent
 from PySide6.QtWidgets import QCheckBox, QHBoxLayout, QLabel, QRubberBand, QToolTip, QVBoxLayout, QWidget
 from pyvistaqt import QtInteractor
@@ -60,6 +67,10 @@ CONFIDENCE = "contact confidence"
 AXIS_LENGTH_M = 0.012
 #: A click is a press and release closer than this (px); farther is a camera drag.
 CLICK_SLOP_PX = 5
+#: Points of the cloud drawn while the view moves (the whole cloud when it is still).
+INTERACTIVE_POINTS = 30_000
+#: After an edit, the whole cloud is drawn again once no edit came for this long (ms).
+STILL_DELAY_MS = 300
 
 
 def _points(xyz: np.ndarray) -> pv.PolyData:
@@ -190,6 +201,19 @@ class PathView3D(QWidget):
             },
             name="cloud",
         )
+        # the cloud's level of detail while the view moves: every k-th point, no bar of its own
+        self.cloud_lod = _points(np.zeros((0, 3)))
+        self.cloud_lod.point_data[TEMPERATURE] = np.zeros(self.cloud_lod.n_points)
+        self.cloud_lod_actor = p.add_mesh(
+            self.cloud_lod,
+            scalars=TEMPERATURE,
+            cmap="inferno",
+            point_size=4,
+            render_points_as_spheres=False,
+            show_scalar_bar=False,
+            name="cloud_lod",
+        )
+        self.cloud_lod_actor.visibility = False
         self.contact_actor = p.add_mesh(
             self.contacts,
             scalars=CONFIDENCE,
@@ -241,8 +265,20 @@ class PathView3D(QWidget):
         for a in (self.arm_actor, self.arm_joint_actor, self.tool_actor):
             a.visibility = False
         p.add_axes(color="#dfe1e6")
+        #: the view is moving (an interaction, or an edit less than STILL_DELAY_MS ago)
+        self.interacting = False
+        self._cloud_points = 0
+        self._still = QTimer(self)
+        self._still.setSingleShot(True)
+        self._still.setInterval(STILL_DELAY_MS)
+        self._still.timeout.connect(self.end_interaction)
+        iren = self.plotter.iren
+        if iren is not None:
+            iren.add_observer("StartInteractionEvent", lambda *_: self.begin_interaction())
+            iren.add_observer("EndInteractionEvent", lambda *_: self.end_interaction())
         self._actors = (
             self.cloud_actor,
+            self.cloud_lod_actor,
             self.contact_actor,
             self.line_actor,
             self.axes_actor,
@@ -283,6 +319,34 @@ class PathView3D(QWidget):
 
     def _on_path_changed(self, path: Any, report: Any) -> None:
         self.refresh_path()
+        # an edit comes in a series (a held arrow key, a drag): the cloud's level of detail
+        # until the series pauses
+        self.begin_interaction()
+        self._still.start()
+        self._render()
+
+    def _show_cloud(self) -> None:
+        """The whole cloud, or while the view moves its level of detail (when it has fewer points)."""
+        n = self._cloud_points  # the meshes hold one dummy point when the cloud is empty
+        shown = n > 0 and self.layers["object"]
+        lod = self.interacting and self.cloud_lod.n_points < n
+        self.cloud_actor.visibility = shown and not lod
+        self.cloud_lod_actor.visibility = shown and lod
+
+    def begin_interaction(self) -> None:
+        """The view starts moving: draw the cloud's level of detail (no render)."""
+        if self._closed or self.interacting:
+            return
+        self.interacting = True
+        self._show_cloud()
+
+    def end_interaction(self) -> None:
+        """The view is still again: the whole cloud, rendered."""
+        if self._closed or not self.interacting:
+            return
+        self._still.stop()
+        self.interacting = False
+        self._show_cloud()
         self._render()
 
     def _on_selection_changed(self, selection: tuple[int, ...]) -> None:
@@ -303,10 +367,17 @@ class PathView3D(QWidget):
         self.cloud.copy_from(_points(scene.object_points_m))
         temps = scene.object_temperature_c if n_obj else np.zeros(1)
         self.cloud.point_data[TEMPERATURE] = np.asarray(temps, dtype=np.float64)
+        step = max(1, -(-n_obj // INTERACTIVE_POINTS))
+        self.cloud_lod.copy_from(_points(scene.object_points_m[::step]))
+        self.cloud_lod.point_data[TEMPERATURE] = np.asarray(
+            temps[::step] if n_obj else temps, dtype=np.float64
+        )
         if n_obj:
             lo, hi = float(np.min(temps)), float(np.max(temps))
-            self.cloud_actor.mapper.scalar_range = (lo, hi if hi > lo else lo + 0.1)
-        self.cloud_actor.visibility = n_obj > 0 and self.layers["object"]
+            for actor in (self.cloud_actor, self.cloud_lod_actor):
+                actor.mapper.scalar_range = (lo, hi if hi > lo else lo + 0.1)
+        self._cloud_points = n_obj
+        self._show_cloud()
 
         n_c = len(scene.contact_points_m)
         self.contacts.copy_from(_points(scene.contact_points_m))
@@ -494,7 +565,9 @@ class PathView3D(QWidget):
         if pts is None or not len(pts):
             return None
         widget = self.plotter.interactor
-        i = picking.surface_point(pts, self.world_to_ndc(), max(widget.width(), 1), max(widget.height(), 1), x, y)
+        i = picking.surface_point(
+            pts, self.world_to_ndc(), max(widget.width(), 1), max(widget.height(), 1), x, y
+        )
         return None if i < 0 else pts[i].copy()
 
     def pick_box(self, rect: QRect) -> list[int]:
@@ -586,6 +659,7 @@ class PathView3D(QWidget):
         if self._closed:
             return
         self._closed = True
+        self._still.stop()
         unbind(self.model.changed, self._on_model_changed)
         if self.edit is not None:
             unbind(self.edit.changed, self._on_path_changed)
