@@ -208,3 +208,35 @@ def test_a_touch_begins_near_the_surface_and_ends_above_the_touch_gap():
     assert len(flat.step(0, 0.0, obj, np.full(len(obj), 22.0), hand)) == 1
     with pytest.raises(ValueError, match="touch_start_gap_m"):
         EstimatorConfig(touch_start_gap_m=0.002)
+
+
+def test_the_first_frame_of_a_touch_down_fits_a_tip_on_the_surface():
+    # the simulated line experiment's seed 109 (half resolution, the simulator's labels): in the
+    # first frame of contact the tip's cap is not seen, and a search that kept the farthest place
+    # on the axis put the tip sphere 4.1 mm into the plate (refused: the touch came a frame
+    # late). The least extended place gives a touch at the true contact.
+    from thermoteach_app.core.fusion import fuse_frame
+    from thermoteach_app.core.segmentation import segment
+    from thermoteach_app.core.sensors.simulated.cell import SimulatedCell
+    from thermoteach_app.core.sensors.simulated.config import SimulationConfig
+
+    cfg = SimulationConfig(
+        length_m=0.15,
+        speed_m_s=0.03,
+        material="abs",
+        pressure_variation=0.3,
+        depth_scale=0.5,
+        rgb_scale=0.25,
+        seed=109,
+    )
+    cell = SimulatedCell(cfg)
+    frame, truth = cell.render_with_truth(11)
+    assert truth.contact_point_sensor is not None  # the first frame in contact
+    cloud = fuse_frame(frame, cell.rig)
+    labels = segment(cloud, "truth", truth_pixel_labels=truth.labels)
+    est = EstimatorConfig()
+    tip = find_fingertip(
+        cloud.xyz[labels == 1], cloud.xyz[labels == 2], radius_bounds_m=est.finger_radius_bounds_m
+    )
+    assert tip is not None and -2e-3 < tip.gap_m < est.touch_start_gap_m
+    assert np.linalg.norm(tip.anchor - truth.contact_point_sensor) < 1.5e-3

@@ -383,6 +383,11 @@ class Fingertip:
     surface_rms_m: float
 
 
+#: The tip sphere's place on the axis: the least extended of those within this share of the
+#: least cost (``_fit_fingertip_capsule``, step 2).
+TIP_COST_TOLERANCE = 0.01
+
+
 def _fit_fingertip_capsule(
     pts: F64,
     axes: list[F64],
@@ -447,13 +452,15 @@ def _fit_fingertip_capsule(
         # the axis point level with the frontmost point (projections relative to a point on
         # the axis: absolute coordinates a metre away would turn a milliradian into a millimetre)
         base = cyl.center + float(np.min((pts - cyl.center) @ u0)) * u0
-        best = np.inf
-        for delta in np.arange(-0.5 * r0, 2.0 * r0, 5e-4):
-            c = base + delta * u0
-            a = np.abs(_halfline_distance(pts, c, u0) - r0)
-            cost = float(np.sum(np.where(a <= 5e-4, 0.5 * a * a, 5e-4 * (a - 2.5e-4))))
-            if cost < best:
-                best, start_center = cost, c
+        deltas = np.arange(-0.5 * r0, 2.0 * r0, 5e-4)
+        costs = np.empty(len(deltas))
+        for j, delta in enumerate(deltas):
+            a = np.abs(_halfline_distance(pts, base + delta * u0, u0) - r0)
+            costs[j] = float(np.sum(np.where(a <= 5e-4, 0.5 * a * a, 5e-4 * (a - 2.5e-4))))
+        # where the points end on the cylinder (the tip's cap unseen) the cost is flat beyond
+        # them: the least extended place within a hair of the least cost, not the farthest
+        near_best = np.flatnonzero(costs <= costs.min() * (1.0 + TIP_COST_TOLERANCE) + 1e-12)
+        start_center = base + float(deltas[near_best.max()]) * u0
     if start_center is None:
         cap = pts[lam <= front + radius_guess_m]
         sphere = fit_sphere(cap)
