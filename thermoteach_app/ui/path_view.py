@@ -184,12 +184,12 @@ class PathView3D(QWidget):
         self.tool_tube = _polyline(np.zeros((0, 3)))
         bar = dict(color="#dfe1e6", title_font_size=12, label_font_size=11, n_labels=5, fmt="%.1f")
         p = self.plotter
+        cloud_style: dict[str, Any] = dict(
+            scalars=TEMPERATURE, cmap="inferno", point_size=4, render_points_as_spheres=False
+        )
         self.cloud_actor = p.add_mesh(
             self.cloud,
-            scalars=TEMPERATURE,
-            cmap="inferno",
-            point_size=4,
-            render_points_as_spheres=False,
+            **cloud_style,
             scalar_bar_args={
                 **bar,
                 "title": TEMPERATURE,
@@ -205,13 +205,7 @@ class PathView3D(QWidget):
         self.cloud_lod = _points(np.zeros((0, 3)))
         self.cloud_lod.point_data[TEMPERATURE] = np.zeros(self.cloud_lod.n_points)
         self.cloud_lod_actor = p.add_mesh(
-            self.cloud_lod,
-            scalars=TEMPERATURE,
-            cmap="inferno",
-            point_size=4,
-            render_points_as_spheres=False,
-            show_scalar_bar=False,
-            name="cloud_lod",
+            self.cloud_lod, **cloud_style, show_scalar_bar=False, name="cloud_lod"
         )
         self.cloud_lod_actor.visibility = False
         self.contact_actor = p.add_mesh(

@@ -22,11 +22,8 @@ TINY = RandLANetConfig(in_features=7, widths=(8, 16), k=6, ratio=4, dropout=0.0)
 
 
 @pytest.fixture(autouse=True)
-def _one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
+def _one_thread(one_torch_thread):
     yield
-    torch.set_num_threads(before)
 
 
 def toy_cloud(n=600, seed=0):

@@ -11,11 +11,8 @@ from thermoteach_app.core.segmentation.network import SHIPPED_WEIGHTS, read_weig
 
 
 @pytest.fixture(autouse=True)
-def _one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
+def _one_thread(one_torch_thread):
     yield
-    torch.set_num_threads(before)
 
 
 def test_shipped_weights_are_small_and_documented():

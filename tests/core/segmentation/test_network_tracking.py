@@ -12,11 +12,8 @@ from thermoteach_app.core.segmentation.network import TrackingSegmenter, shipped
 
 
 @pytest.fixture(autouse=True)
-def _one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
+def _one_thread(one_torch_thread):
     yield
-    torch.set_num_threads(before)
 
 
 def _iou(a, b, c):
