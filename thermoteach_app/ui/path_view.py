@@ -261,7 +261,6 @@ class PathView3D(QWidget):
         p.add_axes(color="#dfe1e6")
         #: the view is moving (an interaction, or an edit less than STILL_DELAY_MS ago)
         self.interacting = False
-        self._cloud_points = 0
         self._still = QTimer(self)
         self._still.setSingleShot(True)
         self._still.setInterval(STILL_DELAY_MS)
@@ -321,7 +320,8 @@ class PathView3D(QWidget):
 
     def _show_cloud(self) -> None:
         """The whole cloud, or while the view moves its level of detail (when it has fewer points)."""
-        n = self._cloud_points  # the meshes hold one dummy point when the cloud is empty
+        scene = self.scene  # (the meshes hold one dummy point when the cloud is empty)
+        n = 0 if scene is None else len(scene.object_points_m)
         shown = n > 0 and self.layers["object"]
         lod = self.interacting and self.cloud_lod.n_points < n
         self.cloud_actor.visibility = shown and not lod
@@ -370,7 +370,6 @@ class PathView3D(QWidget):
             lo, hi = float(np.min(temps)), float(np.max(temps))
             for actor in (self.cloud_actor, self.cloud_lod_actor):
                 actor.mapper.scalar_range = (lo, hi if hi > lo else lo + 0.1)
-        self._cloud_points = n_obj
         self._show_cloud()
 
         n_c = len(scene.contact_points_m)

@@ -39,10 +39,9 @@ class EstimatorConfig:
         sensor looks along the surface normal (the visible hand and object points are then a
         finger radius apart).
     touch_gap_m:
-        ``fingertip``: the finger touches when the fitted tip sphere is less than this above
-        the fitted surface. Default 1.5 mm: a finger hovering 5 mm above is refused with a wide
-        margin, and one descending onto the surface (1.8 mm above in the frame before the
-        touch on simulated strokes) is not yet touching; the gap of a resting fingertip
+        ``fingertip``: a touch goes on while the fitted tip sphere is less than this above the
+        fitted surface (it begins below ``touch_start_gap_m``). Default 1.5 mm: a finger
+        hovering 5 mm above is refused with a wide margin; the gap of a resting fingertip
         scatters by 0.3 mm about its indentation (0 for a rigid tip, -0.7 to -1.7 mm on the
         simulated strokes: the tip presses into the surface by a^2 / 2r).
     touch_start_gap_m:
@@ -289,9 +288,8 @@ class EstimatorConfig:
         normal (classical labels, nine recordings): mean deviation 0.22 mm unsmoothed against
         0.34 mm smoothed (an arc at 15 degrees: 0.23 against 0.53 mm), and spatiotemporal at
         least 20 % better than divergence on eight of the nine unsmoothed (19 % on the ninth),
-        on four smoothed. On the
-        simulated cell's 53 degrees (line experiment, seeds 300-309) smoothing gains 0.01 mm
-        (0.157 against 0.169 mm). With the fingertip anchor the offset is across the track
+        on four smoothed. On the simulated cell's 53 degrees (line experiment, seeds 300-309)
+        smoothing gains 0.01 mm (0.157 against 0.169 mm). With the fingertip anchor the offset is across the track
         only, so the step-length std is the same either way; the unsmoothed method's latency
         is the cooling window alone (1 s, not 1.5 s).
     track_drift_m2_s:

@@ -202,19 +202,15 @@ class SegmentationModel:
         hand_xyz: NDArray[np.floating],
         ambient_c: float,
         rng: np.random.Generator,
-    ) -> NDArray[np.int64]:
-        """Pass 2: label the points in the box around ``hand_xyz`` grown by ``roi_margin_m``, in place.
-
-        Returns the indices of the points the pass labelled (the box's).
-        """
+    ) -> None:
+        """Pass 2: label the points in the box around ``hand_xyz`` grown by ``roi_margin_m``, in place."""
         inf = self.inference
         roi = np.flatnonzero(box_mask(cloud.xyz, hand_xyz, inf.roi_margin_m))
         if len(roi) == 0:
-            return roi
+            return
         fine = voxel_sample(cloud.xyz[roi], inf.roi_voxel_m, inf.roi_max_points, rng)
         sub = cloud.subset(roi[fine.keep])
         labels[roi] = fine.carry(self.predict(sub, ambient_c, inf.seed + 1))
-        return roi
 
 
 class TrackingSegmenter:
@@ -262,7 +258,9 @@ class TrackingSegmenter:
         self.edge_margin_m = float(edge_margin_m)
         #: the last non-hand label of each depth pixel (-1: never seen without the hand)
         self._static: NDArray[np.int8] | None = None
-        self._hand: NDArray[np.float64] | None = None  # the last frame's hand points
+        #: the last frame's hand: its points' bounding box (2, 3) m and their number
+        self._hand_box: NDArray[np.float64] | None = None
+        self._hand_points = 0
         self._since_full = 0
         self._full_next = True
         self.full_passes = 0
@@ -271,7 +269,7 @@ class TrackingSegmenter:
     def reset(self) -> None:
         """Forget the stream (the next frame gets a full pass)."""
         self._static = None
-        self._hand = None
+        self._hand_box = None
         self._full_next = True
 
     def __call__(self, cloud: FusedCloud) -> NDArray[np.int8]:
@@ -285,45 +283,43 @@ class TrackingSegmenter:
             grown = np.full(size, -1, np.int8)
             if self._static is not None:
                 grown[: len(self._static)] = self._static
-            if self._static is not None and self._static.size:
                 self._full_next = True  # a larger image than before: another sensor mode
             self._static = grown
-        full = self._full_next or self._hand is None or self._since_full + 1 >= self.full_every
-        inf = self.model.inference
-        rng = np.random.default_rng(inf.seed)
+        last = self._hand_box
+        full = self._full_next or last is None or self._since_full + 1 >= self.full_every
         if full:
             labels = self.model.segment(cloud)
             self.full_passes += 1
             self._since_full = 0
         else:
-            assert self._hand is not None
+            assert last is not None
             known = self._static[pixels]
             labels = np.where(known >= 0, known, int(Label.BACKGROUND)).astype(np.int8)
-            self.model.refine_in_box(cloud, labels, self._hand, ambient_estimate_c(cloud), rng)
+            rng = np.random.default_rng(self.model.inference.seed)
+            self.model.refine_in_box(cloud, labels, last, ambient_estimate_c(cloud), rng)
             self.tracked_passes += 1
             self._since_full += 1
         hand = labels == int(Label.HAND)
         if full:
             self._static[pixels[~hand]] = labels[~hand]
-        self._full_next = False
-        if not hand.any():
-            self._hand = None
-            self._full_next = True
+        n_hand = int(np.count_nonzero(hand))
+        self._full_next = n_hand == 0
+        if n_hand == 0:
+            self._hand_box = None
             return labels
         hand_xyz = cloud.xyz[hand]
-        if not full and self._hand is not None and len(hand_xyz) < 0.5 * len(self._hand):
+        box = np.stack([hand_xyz.min(axis=0), hand_xyz.max(axis=0)])
+        if not full and last is not None:
             # half the hand gone in one frame: it left the box (or the view), or the pass found
             # only stray points in a box without a hand
-            self._full_next = True
-        if not full and self._hand is not None:
-            lo = self._hand.min(axis=0) - inf.roi_margin_m + self.edge_margin_m
-            hi = self._hand.max(axis=0) + inf.roi_margin_m - self.edge_margin_m
-            # a face lies roi_margin_m beyond the last hand: a hand point within edge_margin_m
-            # of it grew that far in one frame and may reach beyond (a forearm that leaves the
-            # view does not: its extent ends at the image)
-            if not np.all((hand_xyz >= lo) & (hand_xyz <= hi)):
-                self._full_next = True
-        self._hand = hand_xyz
+            halved = n_hand < 0.5 * self._hand_points
+            # a face lies roi_margin_m beyond the last hand: a hand within edge_margin_m of it
+            # grew that far in one frame and may reach beyond (a forearm that leaves the view
+            # does not: its extent ends at the image)
+            reach = self.model.inference.roi_margin_m - self.edge_margin_m
+            grew = bool(np.any(box[0] < last[0] - reach) or np.any(box[1] > last[1] + reach))
+            self._full_next = halved or grew
+        self._hand_box, self._hand_points = box, n_hand
         return labels
 
 
